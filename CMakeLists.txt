@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.20)
+project(longmotion VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(LONGMOTION_TESTS "Build the Boost.Test suites" ON)
+option(LONGMOTION_WERROR "Treat warnings as errors" OFF)
+
+# ---------------------------------------------------------------- dependencies
+# Native: Debian packages through their CMake configs. Emscripten: find_package
+# is confined to the sysroot (toolchain.md P6), so headers are staged into a
+# private include dir instead of adding /usr/include (which would pull glibc).
+if(EMSCRIPTEN)
+  set(LM_STAGED ${CMAKE_BINARY_DIR}/staged-include)
+  file(MAKE_DIRECTORY ${LM_STAGED})
+  foreach(h nanoflann.hpp tiny_gltf.h nlohmann)
+    if(NOT EXISTS ${LM_STAGED}/${h})
+      file(CREATE_LINK /usr/include/${h} ${LM_STAGED}/${h} SYMBOLIC)
+    endif()
+  endforeach()
+  add_library(lm_deps INTERFACE)
+  target_include_directories(lm_deps SYSTEM INTERFACE /usr/include/eigen3 ${LM_STAGED})
+  target_compile_options(lm_deps INTERFACE -msimd128 -fexceptions)
+  target_link_options(lm_deps INTERFACE -fexceptions)
+else()
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  find_package(nanoflann REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(Threads REQUIRED)
+  add_library(lm_deps INTERFACE)
+  target_link_libraries(lm_deps INTERFACE Eigen3::Eigen nanoflann::nanoflann
+                        nlohmann_json::nlohmann_json Threads::Threads)
+endif()
+
+# ---------------------------------------------------------------- core
+# One source file per algorithm; new files in core/src are picked up on reconfigure.
+file(GLOB LM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/src/*.cpp)
+add_library(longmotion_core STATIC ${LM_CORE_SOURCES})
+target_include_directories(longmotion_core PUBLIC ${CMAKE_SOURCE_DIR}/core/include)
+target_link_libraries(longmotion_core PUBLIC lm_deps)
+target_compile_definitions(longmotion_core PUBLIC LONGMOTION_VERSION="${PROJECT_VERSION}")
+if(NOT MSVC)
+  target_compile_options(longmotion_core PRIVATE -Wall -Wextra)
+  if(LONGMOTION_WERROR)
+    target_compile_options(longmotion_core PRIVATE -Werror)
+  endif()
+endif()
+
+if(EMSCRIPTEN)
+  add_subdirectory(wasm)
+else()
+  # ---------------------------------------------------------------- CLI
+  file(GLOB LM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.cpp)
+  add_executable(longmotion ${LM_CLI_SOURCES})
+  target_link_libraries(longmotion PRIVATE longmotion_core)
+  target_compile_options(longmotion PRIVATE -Wall -Wextra)
+  set_target_properties(longmotion PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+  if(LONGMOTION_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+  endif()
+endif()

@@ -1,0 +1,108 @@
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "cli.h"
+
+namespace lm::cli {
+
+Args::Args(const std::vector<std::string>& argv, const std::vector<std::string>& flags,
+           const std::vector<std::string>& valued, const std::string& command) {
+  auto in = [](const std::vector<std::string>& v, const std::string& s) {
+    for (auto& x : v) if (x == s) return true;
+    return false;
+  };
+  for (size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    if (a.size() > 2 && a[0] == '-' && a[1] == '-') {
+      std::string key = a.substr(2), val;
+      auto eq = key.find('=');
+      bool hasEq = eq != std::string::npos;
+      if (hasEq) { val = key.substr(eq + 1); key = key.substr(0, eq); }
+      if (in(flags, key)) {
+        if (hasEq) throw Error(command + ": option --" + key + " takes no value");
+        values_[key] = "1";
+      } else if (in(valued, key)) {
+        if (!hasEq) {
+          if (i + 1 >= argv.size()) throw Error(command + ": option --" + key + " needs a value");
+          val = argv[++i];
+        }
+        values_[key] = val;
+      } else {
+        throw Error(command + ": unknown option --" + key + " (see --help)");
+      }
+    } else {
+      positional_.push_back(a);
+    }
+  }
+}
+
+std::string Args::get(const std::string& key, const std::string& def) const {
+  auto it = values_.find(key);
+  return it == values_.end() ? def : it->second;
+}
+
+double Args::number(const std::string& key, double def, double lo, double hi) const {
+  if (!has(key)) return def;
+  const std::string s = get(key);
+  char* end = nullptr;
+  double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+    throw Error("--" + key + ": '" + s + "' is not a finite number");
+  if (v < lo || v > hi) {
+    std::ostringstream o;
+    o << "--" << key << ": " << v << " is out of range [" << lo << ", " << hi << "]";
+    throw Error(o.str());
+  }
+  return v;
+}
+
+int Args::integer(const std::string& key, int def, int lo, int hi) const {
+  double v = number(key, def, lo, hi);
+  if (v != std::floor(v)) throw Error("--" + key + ": '" + get(key) + "' is not an integer");
+  return static_cast<int>(v);
+}
+
+std::vector<float> Args::floats(const std::string& key, size_t maxCount) const {
+  std::vector<float> out;
+  if (!has(key)) return out;
+  std::stringstream ss(get(key));
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v))
+      throw Error("--" + key + ": '" + item + "' is not a finite number");
+    out.push_back(static_cast<float>(v));
+  }
+  if (out.size() > maxCount) {
+    throw Error("--" + key + ": " + std::to_string(out.size()) + " values given, at most " +
+                std::to_string(maxCount) + " allowed");
+  }
+  return out;
+}
+
+void writeFileAtomic(const std::string& path, const std::string& bytes) {
+  namespace fs = std::filesystem;
+  fs::path p(path);
+  if (p.has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(p.parent_path(), ec);
+    if (ec) throw Error(path + ": cannot create directory " + p.parent_path().string() + ": " + ec.message());
+  }
+  std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw Error(path + ": cannot open for writing");
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    f.close();
+    if (!f) { std::remove(tmp.c_str()); throw Error(path + ": write failed"); }
+  }
+  std::error_code ec;
+  fs::rename(tmp, p, ec);
+  if (ec) { std::remove(tmp.c_str()); throw Error(path + ": rename failed: " + ec.message()); }
+}
+
+}  // namespace lm::cli

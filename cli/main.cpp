@@ -1,0 +1,94 @@
+// longmotion — command-line entry point. Each subcommand is one function in its own cli/cmd_*.cpp;
+// this file only dispatches and turns lm::Error into one line and exit code 2.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+
+namespace lm::cli {
+// inspect subjects
+int inspectBody(const std::vector<std::string>& args);
+// bench subjects
+int benchBody(const std::vector<std::string>& args);
+// top-level commands
+int demo(const std::vector<std::string>& args);
+}  // namespace lm::cli
+
+namespace {
+
+struct Entry {
+  const char* name;
+  lm::cli::Command fn;
+  const char* help;
+};
+
+// Subjects of `longmotion inspect` and `longmotion bench`; later issues add rows here.
+const std::vector<Entry>& inspectTable() {
+  static const std::vector<Entry> t = {
+      {"body", lm::cli::inspectBody, "the body model: sizes, stature, closedness, contacts; --out GLB"},
+  };
+  return t;
+}
+const std::vector<Entry>& benchTable() {
+  static const std::vector<Entry> t = {
+      {"body", lm::cli::benchBody, "skinning forward and forward+backward, sparse vs dense weights"},
+  };
+  return t;
+}
+
+int dispatch(const char* group, const std::vector<Entry>& table, const std::vector<std::string>& args) {
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    std::printf("usage: longmotion %s SUBJECT [options]   (SUBJECT --help for its options)\n\nsubjects:\n", group);
+    for (auto& e : table) std::printf("  %-10s %s\n", e.name, e.help);
+    return args.empty() ? 2 : 0;
+  }
+  for (auto& e : table)
+    if (args[0] == e.name) return e.fn(std::vector<std::string>(args.begin() + 1, args.end()));
+  throw lm::Error(std::string(group) + ": unknown subject '" + args[0] + "' (see longmotion " + group + " --help)");
+}
+
+int inspect(const std::vector<std::string>& a) { return dispatch("inspect", inspectTable(), a); }
+int bench(const std::vector<std::string>& a) { return dispatch("bench", benchTable(), a); }
+
+const std::vector<Entry>& commands() {
+  static const std::vector<Entry> t = {
+      {"demo", lm::cli::demo, "the main job: writes out/body.glb (default body, rest + sample poses)"},
+      {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
+      {"bench", bench, "measure a stage (body, ...) and print --json timings"},
+  };
+  return t;
+}
+
+void usage() {
+  std::printf(
+      "longmotion %s — long-term 3D human motion in 3D scenes (Wang et al., CVPR 2021)\n\n"
+      "usage: longmotion COMMAND [options]   (COMMAND --help for its options)\n\ncommands:\n",
+      LONGMOTION_VERSION);
+  for (auto& e : commands()) std::printf("  %-10s %s\n", e.name, e.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty()) { usage(); return 2; }
+  if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") { usage(); return 0; }
+  if (args[0] == "--version") { std::printf("%s\n", LONGMOTION_VERSION); return 0; }
+  try {
+    for (auto& e : commands())
+      if (args[0] == e.name) return e.fn(std::vector<std::string>(args.begin() + 1, args.end()));
+    throw lm::Error("unknown command '" + args[0] + "' (see longmotion --help)");
+  } catch (const lm::Error& e) {
+    std::fprintf(stderr, "longmotion: error: %s\n", e.what());
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "longmotion: error: out of memory\n");
+    return 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "longmotion: error: internal: %s\n", e.what());
+    return 3;
+  }
+}
