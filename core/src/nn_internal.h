@@ -1,0 +1,24 @@
+// longmotion nn — internal: op codes and the per-file backward dispatchers (not installed API).
+#pragma once
+#include "longmotion/nn/ops.h"
+
+namespace lm::nn::detail {
+
+enum Op : int {
+  kLeaf = 0, kParam, kCustom,
+  // nn_ops.cpp
+  kMatMul, kLinear, kAdd, kSub, kMul, kScale, kAddScalar, kRelu, kLeakyRelu, kTanh, kSigmoid, kExp,
+  kLog, kSquare, kAbs, kConcat, kSlice, kReshape, kSumAll, kSumAxis,
+  // nn_ops_special.cpp
+  kMaxPoints, kInstanceNorm, kRot6d, kKl, kReparam,
+  kOpCount
+};
+
+/// Each returns true if it handled node id's backward.
+bool backwardBasic(Tape& t, int id);
+bool backwardSpecial(Tape& t, int id);
+
+/// Tape of the first valid var; throws "<what>: ..." if any is none or from another tape.
+Tape& tapeOf(const char* what, std::initializer_list<Var> vs);
+
+}  // namespace lm::nn::detail
