@@ -1,5 +1,6 @@
 // longmotion nn — Shape, Tensor, Rng.
 #include <cmath>
+#include <ostream>
 #include <sstream>
 
 #include "longmotion/nn/tensor.h"
@@ -61,6 +62,8 @@ std::string Shape::str() const {
   s << ']';
   return s.str();
 }
+
+std::ostream& operator<<(std::ostream& os, const Shape& s) { return os << s.str(); }
 
 void Tensor::resize(const Shape& s) {
   shape = s;

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <initializer_list>
+#include <iosfwd>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,7 @@ struct Shape {
   bool operator!=(const Shape& o) const { return !(*this == o); }
   std::string str() const;  ///< "[16, 2048, 3]"
 };
+std::ostream& operator<<(std::ostream& os, const Shape& s);  ///< writes s.str()
 
 /// Dense float32 tensor (value semantics; copying copies the data).
 struct Tensor {
