@@ -1,0 +1,253 @@
+// longmotion nn — safetensors read/write (F32, F16) with validating decoder.
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "longmotion/nn/safetensors.h"
+
+namespace lm::nn {
+
+uint16_t floatToHalf(float value) {  // round to nearest even (F. Giesen's float_to_half_fast3_rtne)
+  uint32_t f;
+  std::memcpy(&f, &value, 4);
+  const uint32_t f32infty = 255u << 23, f16max = (127u + 16u) << 23;
+  const uint32_t denormMagicBits = ((127u - 15u) + (23u - 10u) + 1u) << 23;
+  uint32_t sign = f & 0x80000000u;
+  f ^= sign;
+  uint16_t o;
+  if (f >= f16max) {
+    o = f > f32infty ? 0x7e00 : 0x7c00;  // NaN → quiet NaN, overflow → inf
+  } else if (f < (113u << 23)) {         // result is subnormal or zero
+    float ff, magic;
+    std::memcpy(&ff, &f, 4);
+    std::memcpy(&magic, &denormMagicBits, 4);
+    ff += magic;
+    uint32_t r;
+    std::memcpy(&r, &ff, 4);
+    o = uint16_t(r - denormMagicBits);
+  } else {
+    uint32_t mantOdd = (f >> 13) & 1u;
+    f += (uint32_t(15 - 127) << 23) + 0xfffu;
+    f += mantOdd;
+    o = uint16_t(f >> 13);
+  }
+  return uint16_t(o | (sign >> 16));
+}
+
+float halfToFloat(uint16_t h) {
+  uint32_t sign = uint32_t(h & 0x8000u) << 16, e = (h >> 10) & 0x1fu, m = h & 0x3ffu, bits;
+  if (e == 0) {
+    float v = float(m) * (1.f / 16777216.f);  // m · 2^-24
+    return sign ? -v : v;
+  }
+  if (e == 31) bits = sign | 0x7f800000u | (m << 13);
+  else bits = sign | ((e + 112u) << 23) | (m << 13);
+  float out;
+  std::memcpy(&out, &bits, 4);
+  return out;
+}
+
+namespace {
+
+void putU64(std::string& s, uint64_t v) {
+  for (int i = 0; i < 8; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw Error("safetensors '" + path + "': cannot open file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void writeFile(const std::string& path, const std::string& bytes) {
+  std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw Error("safetensors '" + path + "': cannot write file");
+    f.write(bytes.data(), std::streamsize(bytes.size()));
+    if (!f) throw Error("safetensors '" + path + "': write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error("safetensors '" + path + "': cannot rename temporary file into place");
+  }
+}
+
+}  // namespace
+
+std::string encodeSafetensors(const std::vector<NamedTensor>& tensors, Dtype dtype,
+                              const std::map<std::string, std::string>& metadata) {
+  nlohmann::json header = nlohmann::json::object();
+  std::set<std::string> names;
+  const size_t es = dtype == Dtype::F32 ? 4 : 2;
+  uint64_t off = 0;
+  for (const NamedTensor& nt : tensors) {
+    if (!nt.tensor) throw Error("safetensors: tensor '" + nt.name + "' is null");
+    if (nt.name.empty() || nt.name == "__metadata__")
+      throw Error("safetensors: invalid tensor name '" + nt.name + "'");
+    if (!names.insert(nt.name).second) throw Error("safetensors: duplicate tensor name '" + nt.name + "'");
+    uint64_t n = uint64_t(nt.tensor->numel()) * es;
+    std::vector<int64_t> shape(nt.tensor->shape.d.begin(), nt.tensor->shape.d.begin() + nt.tensor->shape.rank);
+    header[nt.name] = {{"dtype", dtype == Dtype::F32 ? "F32" : "F16"}, {"shape", shape}, {"data_offsets", {off, off + n}}};
+    off += n;
+  }
+  if (!metadata.empty()) {
+    nlohmann::json m = nlohmann::json::object();
+    for (auto& kv : metadata) m[kv.first] = kv.second;
+    header["__metadata__"] = m;
+  }
+  std::string hs = header.dump();
+  while (hs.size() % 8) hs.push_back(' ');
+  std::string out;
+  out.reserve(8 + hs.size() + off);
+  putU64(out, hs.size());
+  out += hs;
+  for (const NamedTensor& nt : tensors) {
+    const float* p = nt.tensor->ptr();
+    for (int64_t i = 0, n = nt.tensor->numel(); i < n; ++i) {
+      if (dtype == Dtype::F32) {
+        uint32_t b;
+        std::memcpy(&b, p + i, 4);
+        for (int k = 0; k < 4; ++k) out.push_back(char((b >> (8 * k)) & 0xff));
+      } else {
+        uint16_t h = floatToHalf(p[i]);
+        out.push_back(char(h & 0xff));
+        out.push_back(char(h >> 8));
+      }
+    }
+  }
+  return out;
+}
+
+std::map<std::string, Tensor> decodeSafetensors(const std::string& bytes, const std::string& source,
+                                                std::map<std::string, std::string>* metadata) {
+  const std::string pre = "safetensors '" + source + "': ";
+  if (bytes.size() < 8)
+    throw Error(pre + "file is " + std::to_string(bytes.size()) + " bytes, too short for the 8-byte header length");
+  uint64_t hlen = 0;
+  for (int i = 0; i < 8; ++i) hlen |= uint64_t(uint8_t(bytes[size_t(i)])) << (8 * i);
+  if (hlen > bytes.size() - 8)
+    throw Error(pre + "header length " + std::to_string(hlen) + " exceeds the " + std::to_string(bytes.size() - 8) +
+                " bytes after it (truncated or not a safetensors file)");
+  if (hlen > 100u * 1024u * 1024u) throw Error(pre + "header length " + std::to_string(hlen) + " exceeds 100 MB");
+  nlohmann::json h = nlohmann::json::parse(bytes.begin() + 8, bytes.begin() + 8 + std::ptrdiff_t(hlen), nullptr, false);
+  if (h.is_discarded()) throw Error(pre + "header is not valid JSON");
+  if (!h.is_object()) throw Error(pre + "header is not a JSON object");
+  const uint64_t dataSize = bytes.size() - 8 - hlen;
+  const char* data = bytes.data() + 8 + hlen;
+  struct Range { uint64_t b, e; std::string name; };
+  std::vector<Range> ranges;
+  std::map<std::string, Tensor> out;
+  for (auto it = h.begin(); it != h.end(); ++it) {
+    const std::string& name = it.key();
+    const nlohmann::json& e = it.value();
+    if (name == "__metadata__") {
+      if (!e.is_object()) throw Error(pre + "__metadata__ is not an object");
+      for (auto m = e.begin(); m != e.end(); ++m) {
+        if (!m.value().is_string()) throw Error(pre + "__metadata__ value '" + m.key() + "' is not a string");
+        if (metadata) (*metadata)[m.key()] = m.value().get<std::string>();
+      }
+      continue;
+    }
+    const std::string tp = pre + "tensor '" + name + "': ";
+    if (!e.is_object()) throw Error(tp + "entry is not an object");
+    if (!e.contains("dtype") || !e["dtype"].is_string()) throw Error(tp + "missing or non-string dtype");
+    if (!e.contains("shape") || !e["shape"].is_array()) throw Error(tp + "missing or non-array shape");
+    if (!e.contains("data_offsets") || !e["data_offsets"].is_array() || e["data_offsets"].size() != 2)
+      throw Error(tp + "data_offsets must be an array [begin, end]");
+    std::string dt = e["dtype"].get<std::string>();
+    size_t es;
+    if (dt == "F32") es = 4;
+    else if (dt == "F16") es = 2;
+    else throw Error(tp + "dtype '" + dt + "' is not supported (F32 and F16 only)");
+    std::vector<int64_t> dims;
+    for (auto& d : e["shape"]) {
+      if (!d.is_number_integer() || d.get<int64_t>() < 0) throw Error(tp + "shape entries must be non-negative integers");
+      dims.push_back(d.get<int64_t>());
+    }
+    if (dims.size() > size_t(kMaxRank))
+      throw Error(tp + "rank " + std::to_string(dims.size()) + " exceeds " + std::to_string(kMaxRank));
+    uint64_t numel = 1;
+    for (int64_t d : dims) {
+      if (d > 0 && numel > dataSize / uint64_t(d)) { numel = dataSize + 1; break; }
+      numel *= uint64_t(d);
+    }
+    for (auto& o : e["data_offsets"])
+      if (!o.is_number_unsigned() && !(o.is_number_integer() && o.get<int64_t>() >= 0))
+        throw Error(tp + "data_offsets must be non-negative integers");
+    uint64_t b = e["data_offsets"][0].get<uint64_t>(), en = e["data_offsets"][1].get<uint64_t>();
+    if (b > en || en > dataSize)
+      throw Error(tp + "data_offsets [" + std::to_string(b) + ", " + std::to_string(en) + "] out of range (data section has " +
+                  std::to_string(dataSize) + " bytes)");
+    if (numel > dataSize || en - b != numel * es)
+      throw Error(tp + "data_offsets span " + std::to_string(en - b) + " bytes but " + dt + " shape needs " +
+                  (numel > dataSize ? std::string("more than the file holds") : std::to_string(numel * es)));
+    ranges.push_back({b, en, name});
+    Tensor t(Shape::fromVector(dims));
+    float* p = t.ptr();
+    const unsigned char* src = reinterpret_cast<const unsigned char*>(data + b);
+    if (es == 4) {
+      for (uint64_t i = 0; i < numel; ++i) {
+        uint32_t v = uint32_t(src[4 * i]) | (uint32_t(src[4 * i + 1]) << 8) | (uint32_t(src[4 * i + 2]) << 16) |
+                     (uint32_t(src[4 * i + 3]) << 24);
+        std::memcpy(p + i, &v, 4);
+      }
+    } else {
+      for (uint64_t i = 0; i < numel; ++i) p[i] = halfToFloat(uint16_t(src[2 * i] | (src[2 * i + 1] << 8)));
+    }
+    out[name] = std::move(t);
+  }
+  std::sort(ranges.begin(), ranges.end(), [](const Range& a, const Range& b) { return a.b < b.b; });
+  for (size_t i = 1; i < ranges.size(); ++i)
+    if (ranges[i].b < ranges[i - 1].e && ranges[i].e > ranges[i].b)
+      throw Error(pre + "tensors '" + ranges[i - 1].name + "' and '" + ranges[i].name + "' overlap");
+  return out;
+}
+
+void saveSafetensors(const std::string& path, const std::vector<NamedTensor>& tensors, Dtype dtype,
+                     const std::map<std::string, std::string>& metadata) {
+  writeFile(path, encodeSafetensors(tensors, dtype, metadata));
+}
+
+std::map<std::string, Tensor> loadSafetensors(const std::string& path, std::map<std::string, std::string>* metadata) {
+  return decodeSafetensors(readFile(path), path, metadata);
+}
+
+std::string encodeParams(const ParamStore& ps, Dtype dtype, const std::map<std::string, std::string>& metadata) {
+  std::vector<NamedTensor> v;
+  for (const Parameter* p : ps.all()) v.push_back({p->name, &p->value});
+  return encodeSafetensors(v, dtype, metadata);
+}
+
+void saveParams(const ParamStore& ps, const std::string& path, Dtype dtype,
+                const std::map<std::string, std::string>& metadata) {
+  writeFile(path, encodeParams(ps, dtype, metadata));
+}
+
+void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source, bool allowExtra) {
+  std::map<std::string, Tensor> m = decodeSafetensors(bytes, source);
+  const std::string pre = "safetensors '" + source + "': ";
+  for (const Parameter* p : ps.all()) {
+    auto it = m.find(p->name);
+    if (it == m.end()) throw Error(pre + "missing tensor '" + p->name + "'");
+    if (it->second.shape != p->value.shape)
+      throw Error(pre + "tensor '" + p->name + "' has shape " + it->second.shape.str() + ", parameter expects " +
+                  p->value.shape.str());
+  }
+  if (!allowExtra)
+    for (auto& kv : m)
+      if (!ps.find(kv.first)) throw Error(pre + "unexpected tensor '" + kv.first + "' (no such parameter)");
+  for (Parameter* p : ps.all()) p->value.data = m[p->name].data;
+}
+
+void loadParams(ParamStore& ps, const std::string& path, bool allowExtra) {
+  decodeParams(ps, readFile(path), path, allowExtra);
+}
+
+}  // namespace lm::nn
