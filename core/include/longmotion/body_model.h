@@ -117,6 +117,8 @@ BodyWorkspace makeWorkspace(const BodyModel& model);
 struct ForwardOptions {
   bool vertices = true;     ///< false: joints only (no skinning)
   bool correctives = true;  ///< apply poseDirs when the model has them
+  /// Reference / benchmark path: skin with these dense V×J weights instead of the sparse ones.
+  const Eigen::MatrixXf* denseWeights = nullptr;
 };
 
 /// Shape stage only: v_shaped and J(β) into ws (cached; a no-op when β is unchanged).
@@ -131,13 +133,11 @@ void bodyForward(const BodyModel& model, const BodyParams& p, BodyWorkspace& ws,
 
 /// Backward pass after bodyForward with the same params: given dL/dvertices (V×3, or null) and
 /// dL/djoints (55×3, or null), writes the gradient into `grad` (overwrites). The β gradient is
-/// computed only if wantBeta (it costs a pass over the shape basis).
+/// computed only if wantBeta (it costs a pass over the shape basis). Pass the same
+/// denseWeights as the forward pass used (or null for the sparse path).
 void bodyBackward(const BodyModel& model, const BodyParams& p, BodyWorkspace& ws,
                   const Points* dVertices, const Eigen::Matrix<float, kJoints, 3, Eigen::RowMajor>* dJoints,
-                  BodyGrad& grad, bool wantBeta = false);
-
-/// Same skinning with dense V×J weights (reference and benchmark baseline; not for the hot path).
-void skinDense(const BodyModel& model, const Eigen::MatrixXf& denseWeights, BodyWorkspace& ws);
+                  BodyGrad& grad, bool wantBeta = false, const Eigen::MatrixXf* denseWeights = nullptr);
 
 /// Dense V×J weight matrix from the sparse one.
 Eigen::MatrixXf denseSkinWeights(const BodyModel& model);
