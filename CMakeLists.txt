@@ -45,6 +45,11 @@ add_library(longmotion_core STATIC ${LM_CORE_SOURCES})
 target_include_directories(longmotion_core PUBLIC ${CMAKE_SOURCE_DIR}/core/include)
 target_link_libraries(longmotion_core PUBLIC lm_deps)
 target_compile_definitions(longmotion_core PUBLIC LONGMOTION_VERSION="${PROJECT_VERSION}")
+# tinygltf configuration, identical in every translation unit that includes <tiny_gltf.h> (the
+# TinyGLTF class's inline members depend on it; the implementation is core/src/tinygltf_impl.cpp):
+# no image codecs (no stb), no external images; no file system only in the wasm build.
+target_compile_definitions(longmotion_core PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE
+  TINYGLTF_NO_EXTERNAL_IMAGE $<$<BOOL:${EMSCRIPTEN}>:TINYGLTF_NO_FS>)
 if(NOT MSVC)
   target_compile_options(longmotion_core PRIVATE -Wall -Wextra)
   if(LONGMOTION_WERROR)
