@@ -13,6 +13,7 @@ namespace lm::cli {
 int inspectBody(const std::vector<std::string>& args);
 // bench subjects
 int benchBody(const std::vector<std::string>& args);
+int benchNn(const std::vector<std::string>& args);
 // top-level commands
 int demo(const std::vector<std::string>& args);
 }  // namespace lm::cli
@@ -35,6 +36,7 @@ const std::vector<Entry>& inspectTable() {
 const std::vector<Entry>& benchTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::benchBody, "skinning forward and forward+backward, sparse vs dense weights"},
+      {"nn", lm::cli::benchNn, "nn runtime: MLP and PointNet forward+backward GFLOP/s vs plain Eigen matmul"},
   };
   return t;
 }
