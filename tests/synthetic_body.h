@@ -4,6 +4,7 @@
 // J_regressor = mean of each joint's 6 vertices (exact at β = 0); deterministic random shape
 // basis, pose correctives (optional) and hand basis/mean.
 #pragma once
+#include <Eigen/Geometry>
 #include <random>
 
 #include "longmotion/body_model.h"
