@@ -3,8 +3,17 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <numeric>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <new>
+#if defined(__linux__) && !defined(__EMSCRIPTEN__)
+#include <sys/mman.h>
+#endif
 
 #include "longmotion/scene_sdf.h"
 #include "scene_internal.h"
@@ -22,6 +31,37 @@ struct Grid {
   size_t count() const { return size_t(n[0]) * size_t(n[1]) * size_t(n[2]); }
   size_t idx(int i, int j, int k) const { return size_t(i) + size_t(n[0]) * (size_t(j) + size_t(n[1]) * size_t(k)); }
   float c(int axis, int t) const { return o[axis] + (float(t) + 0.5f) * h; }
+};
+
+/// Uninitialized big array; on Linux 2 MiB-aligned with transparent huge pages requested (page
+/// faults dominate first touch of ~100 MB buffers on VMs).
+template <class V>
+struct Buf {
+  V* p = nullptr;
+  explicit Buf(size_t n) {
+    size_t bytes = std::max<size_t>(1, n * sizeof(V));
+    void* q = nullptr;
+#if defined(__linux__) && !defined(__EMSCRIPTEN__)
+    const size_t A = size_t(2) << 20;
+    if (bytes >= A) {
+      bytes = (bytes + A - 1) / A * A;
+      if (posix_memalign(&q, A, bytes) != 0) q = nullptr;
+      if (q) madvise(q, bytes, MADV_HUGEPAGE);
+    } else {
+      q = std::malloc(bytes);
+    }
+#else
+    q = std::malloc(bytes);
+#endif
+    if (!q) throw std::bad_alloc();
+    p = static_cast<V*>(q);
+  }
+  ~Buf() { std::free(p); }
+  Buf(const Buf&) = delete;
+  Buf& operator=(const Buf&) = delete;
+  V& operator[](size_t i) { return p[i]; }
+  const V& operator[](size_t i) const { return p[i]; }
+  V* release() { V* q = p; p = nullptr; return q; }
 };
 
 struct UnionFind {
@@ -68,9 +108,9 @@ float pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const V
 std::size_t SceneSDF::estimateBytes(const Vec3& lo, const Vec3& hi, const SdfOptions& options) {
   Grid g;
   gridFor(lo, hi, options, g);
-  // D, closest triangle, EDT argmin/component, EDT distance, votes, flags; + column crossings.
+  // D, closest triangle, nearest seed / region id, votes, classes; + column crossings.
   const double n = double(g.n[0]) * double(g.n[1]) * double(g.n[2]);
-  const double bytes = n * 18.0 + 12.0 * (double(g.n[0]) * g.n[1] + double(g.n[1]) * g.n[2] + double(g.n[0]) * g.n[2]) * 4.0;
+  const double bytes = n * 14.0 + 12.0 * (double(g.n[0]) * g.n[1] + double(g.n[1]) * g.n[2] + double(g.n[0]) * g.n[2]) * 4.0;
   return bytes > 1.8e19 ? std::size_t(-1) : std::size_t(bytes);
 }
 
@@ -93,7 +133,22 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
                   fmtBytes(double(opt.maxBytes)) + " (use a larger voxel or raise the budget)");
     }
   }
+  if (g.n[0] > 2047 || g.n[1] > 1023 || g.n[2] > 2047) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%d x %d x %d voxels", g.n[0], g.n[1], g.n[2]);
+    throw Error(scene.source + ": SDF grid of " + buf + " exceeds 2047 x 1023 x 2047 (use a larger voxel)");
+  }
   const int threads = std::max(1, opt.threads);
+  const bool profile = std::getenv("LM_SDF_PROFILE") != nullptr;
+  auto cpuNow = [] { return double(std::clock()) / CLOCKS_PER_SEC; };
+  auto tick = [&, last = t0, lastCpu = cpuNow()](const char* what) mutable {
+    if (!profile) return;
+    auto now = std::chrono::steady_clock::now();
+    const double c = cpuNow();
+    std::fprintf(stderr, "sdf %-10s wall %.3f s  cpu %.3f s\n", what, std::chrono::duration<double>(now - last).count(), c - lastCpu);
+    last = now;
+    lastCpu = c;
+  };
   const int nx = g.n[0], ny = g.n[1], nz = g.n[2];
   const size_t N = g.count();
   const float h = g.h;
@@ -114,9 +169,15 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
   for (int a = 0; a < 3; ++a) out.dims_[a] = g.n[a];
 
   // ---------------------------------------------------------------- 1. exact narrow band
-  std::vector<float> D(N, kInf);      // squared, then distance
-  std::vector<int> T(N, -1);          // closest triangle
-  const float band = float(opt.bandVoxels) * h;
+  Buf<float> D(N);  // squared, then distance
+  Buf<int> T(N);    // closest triangle
+  detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
+    const size_t a = size_t(kb) * size_t(nx) * size_t(ny), b = size_t(ke) * size_t(nx) * size_t(ny);
+    std::fill(D.p + a, D.p + b, kInf);
+    std::fill(T.p + a, T.p + b, -1);
+  });
+  const float band = std::max(1.0f, opt.bandVoxels) * h;
+  tick("alloc");
   detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
     for (int f = 0; f < F; ++f) {
       const auto& t = tris[size_t(f)];
@@ -130,10 +191,22 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
       const int i0 = lowIdx(x0, 0), i1 = highIdx(x1, 0), j0 = lowIdx(y0, 1), j1 = highIdx(y1, 1);
       const Vec3 nrm = normal[size_t(f)] / (2.0f * std::max(area[size_t(f)], 1e-30f));
       const float band2 = band * band;
+      // Bounding sphere (centroid) grown by the band: trims the box corners for small triangles.
+      const float scx = t.ax + (t.bx + t.cx) / 3.0f, scy = t.ay + (t.by + t.cy) / 3.0f, scz = t.az + (t.bz + t.cz) / 3.0f;
+      float sr2 = 0;
+      for (int q = 0; q < 3; ++q) {
+        const float vx = t.ax + (q == 1 ? t.bx : q == 2 ? t.cx : 0) - scx;
+        const float vy = t.ay + (q == 1 ? t.by : q == 2 ? t.cy : 0) - scy;
+        const float vz = t.az + (q == 1 ? t.bz : q == 2 ? t.cz : 0) - scz;
+        sr2 = std::max(sr2, vx * vx + vy * vy + vz * vz);
+      }
+      const float sR = std::sqrt(sr2) + band, sR2 = sR * sR;
       for (int k = k0; k <= k1; ++k) {
         const float pz = g.c(2, k);
         for (int j = j0; j <= j1; ++j) {
           const float py = g.c(1, j);
+          const float ryz = (py - scy) * (py - scy) + (pz - scz) * (pz - scz);
+          if (ryz > sR2) continue;
           // Restrict i to the slab |n·(p − a)| ≤ band along the row.
           const float cst = nrm.y() * (py - t.ay) + nrm.z() * (pz - t.az) - nrm.x() * t.ax;
           int ia = i0, ib = i1;
@@ -145,6 +218,12 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
           } else if (std::fabs(cst + nrm.x() * t.ax) > band) {
             continue;
           }
+          {
+            const float half = std::sqrt(sR2 - ryz);
+            ia = std::max(ia, int(std::ceil((scx - half - g.o[0]) / h - 0.5f)));
+            ib = std::min(ib, int(std::floor((scx + half - g.o[0]) / h - 0.5f)));
+          }
+          if (ia > ib) continue;
           size_t id = g.idx(ia, j, k);
           for (int i = ia; i <= ib; ++i, ++id) {
             const float d2 = t.dist2(g.c(0, i), py, pz);
@@ -155,9 +234,13 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     }
   });
 
+  tick("band");
   // ---------------------------------------------------------------- 2. far field (EDT of seeds)
-  std::vector<float> G(N);
-  std::vector<int> S(N);
+  // S holds, per voxel, the grid coordinates of its nearest seed packed as i | j << 11 | k << 21
+  // (kNoSeed when none yet); squared distances are recomputed from them, so no distance buffer.
+  constexpr uint32_t kNoSeed = 0xffffffffu;
+  Buf<int> S(N);
+  uint32_t* P = reinterpret_cast<uint32_t*>(S.p);
   const float seedR = 0.87f * h;
   {
     const float seedR2 = seedR * seedR;
@@ -165,52 +248,57 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     detail::parallelFor(ny * nz, threads, [&](int rb, int re, int) {
       for (int r = rb; r < re; ++r) {
         const size_t base = size_t(r) * size_t(nx);
+        const uint32_t jk = uint32_t(r % ny) << 11 | uint32_t(r / ny) << 21;
         int last = -1;
         for (int i = 0; i < nx; ++i) {
           if (D[base + size_t(i)] <= seedR2) last = i;
-          G[base + size_t(i)] = last < 0 ? kInf : float(i - last) * float(i - last);
-          S[base + size_t(i)] = last < 0 ? -1 : int(base) + last;
+          P[base + size_t(i)] = last < 0 ? kNoSeed : (jk | uint32_t(last));
         }
         last = -1;
         for (int i = nx - 1; i >= 0; --i) {
           if (D[base + size_t(i)] <= seedR2) last = i;
-          if (last >= 0) {
-            const float d = float(last - i) * float(last - i);
-            if (d < G[base + size_t(i)]) { G[base + size_t(i)] = d; S[base + size_t(i)] = int(base) + last; }
-          }
+          if (last < 0) continue;
+          const uint32_t cur = P[base + size_t(i)];
+          if (cur == kNoSeed || (last - i) < (i - int(cur & 2047u))) P[base + size_t(i)] = jk | uint32_t(last);
         }
       }
     });
-    // Passes y and z: lower envelope of parabolas.
+    // Passes y and z: lower envelope of parabolas (Felzenszwalb & Huttenlocher).
     auto pass = [&](int axis) {
       const int n = g.n[axis];
       const int o1 = axis == 1 ? 2 : 1;  // the outer non-x axis
       const size_t stride = axis == 1 ? size_t(nx) : size_t(nx) * size_t(ny);
       detail::parallelFor(g.n[o1], threads, [&](int b, int e, int) {
-        std::vector<float> f(static_cast<size_t>(n)), d(static_cast<size_t>(n)), z(size_t(n) + 1);
-        std::vector<int> arg(static_cast<size_t>(n)), v(static_cast<size_t>(n)), s(static_cast<size_t>(n));
+        std::vector<float> f(static_cast<size_t>(n)), d(static_cast<size_t>(n)), z(static_cast<size_t>(n) + 1);
+        std::vector<int> arg(static_cast<size_t>(n)), v(static_cast<size_t>(n));
+        std::vector<uint32_t> sv(static_cast<size_t>(n));
         for (int q = b; q < e; ++q) {
           for (int i = 0; i < nx; ++i) {
             const size_t base = axis == 1 ? g.idx(i, 0, q) : g.idx(i, q, 0);
             bool any = false;
             for (int t = 0; t < n; ++t) {
-              f[size_t(t)] = G[base + stride * size_t(t)];
-              s[size_t(t)] = S[base + stride * size_t(t)];
-              any |= f[size_t(t)] < kInf;
+              const uint32_t c = P[base + stride * size_t(t)];
+              sv[size_t(t)] = c;
+              if (c == kNoSeed) { f[size_t(t)] = kInf; continue; }
+              const float dx = float(i - int(c & 2047u));
+              if (axis == 1) f[size_t(t)] = dx * dx;
+              else { const float dy = float(q - int((c >> 11) & 1023u)); f[size_t(t)] = dx * dx + dy * dy; }
+              any = true;
             }
             if (!any) continue;
             detail::edt1d(f.data(), n, d.data(), arg.data(), v.data(), z.data());
-            for (int t = 0; t < n; ++t) {
-              G[base + stride * size_t(t)] = d[size_t(t)];
-              S[base + stride * size_t(t)] = arg[size_t(t)] < 0 ? -1 : s[size_t(arg[size_t(t)])];
-            }
+            for (int t = 0; t < n; ++t)
+              P[base + stride * size_t(t)] = arg[size_t(t)] < 0 ? kNoSeed : sv[size_t(arg[size_t(t)])];
           }
         }
       });
     };
+    tick("edt-x");
     pass(1);
+    tick("edt-y");
     pass(2);
   }
+  tick("edt");
   // Distances: band values are exact within `band`; elsewhere use the nearest seed's triangle.
   detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
     for (int k = kb; k < ke; ++k)
@@ -218,16 +306,16 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
         size_t id = g.idx(0, j, k);
         for (int i = 0; i < nx; ++i, ++id) {
           if (D[id] < kInf) { D[id] = std::sqrt(D[id]); continue; }
-          const int s = S[id];
-          const int f = s >= 0 ? T[size_t(s)] : -1;
+          const uint32_t c = P[id];
+          if (c == kNoSeed) continue;
+          const int f = T[g.idx(int(c & 2047u), int((c >> 11) & 1023u), int(c >> 21))];
           if (f < 0) continue;
           D[id] = std::sqrt(tris[size_t(f)].dist2(g.c(0, i), g.c(1, j), g.c(2, k)));
           T[id] = f;  // seeds (band voxels) are never written here, so readers see stable values
         }
       }
   });
-  G.clear();
-  G.shrink_to_fit();
+  tick("farfield");
 
   // ---------------------------------------------------------------- 3. room rule
   // Floor: the lowest level (within 0.15 m of the bottom) holding ≥ 50 % of a footprint of at
@@ -310,7 +398,8 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     for (size_t c = 0; c < foot.size(); ++c) foot[c] = outside[c] ? 0 : 1;
   }
   // Voxel classes: 0 free, 1 barrier (within half a voxel of the surface), 2 rule-solid.
-  std::vector<unsigned char> cls(N, 0);
+  Buf<unsigned char> cls(N);
+  std::memset(cls.p, 0, N);
   const float barrier = 0.5f * h * 1.0001f;
   detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
     for (int k = kb; k < ke; ++k)
@@ -324,6 +413,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
       }
   });
 
+  tick("room");
   // ---------------------------------------------------------------- 4. regions (runs along x + union-find)
   struct Run { int row, i0, i1; };
   std::vector<Run> runs;
@@ -371,7 +461,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     }
   }
   // S now holds the region id of free voxels, -1 otherwise.
-  std::fill(S.begin(), S.end(), -1);
+  std::fill(S.p, S.p + N, -1);
   std::vector<char> compBoundary(static_cast<size_t>(ncomp), 0);
   for (size_t r = 0; r < runs.size(); ++r) {
     const Run& R = runs[r];
@@ -381,8 +471,10 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     if (R.i0 == 0 || R.i1 == nx || j == 0 || j == ny - 1 || k == 0 || k == nz - 1) compBoundary[size_t(compOfRun[r])] = 1;
   }
 
+  tick("regions");
   // ---------------------------------------------------------------- 5. axis-ray votes
-  std::vector<unsigned char> votes(N, 0);  // low nibble: inside votes, high nibble: outside votes
+  Buf<unsigned char> votes(N);  // low nibble: inside votes, high nibble: outside votes
+  std::memset(votes.p, 0, N);
   for (int axis = 0; axis < 3; ++axis) {
     const int ua = axis == 0 ? 1 : 0, va = axis == 2 ? 1 : 2;  // line coordinates
     const int nu = g.n[ua], nv = g.n[va], nl = nu * nv;
@@ -449,6 +541,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     });
   }
 
+  tick("votes");
   // ---------------------------------------------------------------- 6. labels
   std::vector<long long> cin(static_cast<size_t>(ncomp), 0), cout_(static_cast<size_t>(ncomp), 0);
   for (size_t id = 0; id < N; ++id)
@@ -459,7 +552,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     if (!room && compBoundary[size_t(c)]) compInside[size_t(c)] = 0;
   }
   // inside[id]: 1 inside, 0 outside (free voxels and rule voxels now; barrier voxels below).
-  std::vector<unsigned char>& inside = votes;  // reuse: votes are consumed voxel by voxel
+  Buf<unsigned char>& inside = votes;  // reuse: votes are consumed voxel by voxel
   // Per-triangle side tallies from labelled free voxels in the band.
   std::vector<int> tally(size_t(F) * 4, 0);  // [side+ out, side+ in, side- out, side- in]
   for (int k = 0; k < nz; ++k)
@@ -502,7 +595,9 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     }
   for (size_t id = 0; id < N; ++id) if (inside[id]) D[id] = -D[id];
 
-  out.data_ = std::move(D);
+  tick("labels");
+  out.data_ = std::shared_ptr<const float>(D.release(), [](const float* q) { std::free(const_cast<float*>(q)); });
+  out.count_ = N;
   out.room_ = room;
   out.floorY_ = floorY;
   out.footprint_ = std::move(foot);
@@ -516,7 +611,7 @@ float SceneSDF::distance(const Vec3& p) const {
 }
 
 float SceneSDF::distance(const Vec3& p, Vec3& grad) const {
-  if (data_.empty()) { grad.setZero(); return std::numeric_limits<float>::infinity(); }
+  if (!data_) { grad.setZero(); return std::numeric_limits<float>::infinity(); }
   const float inv = 1.0f / voxel_;
   float fr[3];
   int i0[3];
@@ -537,8 +632,9 @@ float SceneSDF::distance(const Vec3& p, Vec3& grad) const {
   }
   const size_t sx = 1, sy = size_t(dims_[0]), sz = size_t(dims_[0]) * size_t(dims_[1]);
   const size_t b = size_t(i0[0]) + sy * size_t(i0[1]) + sz * size_t(i0[2]);
-  const float c000 = data_[b], c100 = data_[b + sx], c010 = data_[b + sy], c110 = data_[b + sx + sy];
-  const float c001 = data_[b + sz], c101 = data_[b + sx + sz], c011 = data_[b + sy + sz], c111 = data_[b + sx + sy + sz];
+  const float* d = data_.get();
+  const float c000 = d[b], c100 = d[b + sx], c010 = d[b + sy], c110 = d[b + sx + sy];
+  const float c001 = d[b + sz], c101 = d[b + sx + sz], c011 = d[b + sy + sz], c111 = d[b + sx + sy + sz];
   const float fx = fr[0], fy = fr[1], fz = fr[2];
   const float c00 = c000 + (c100 - c000) * fx, c10 = c010 + (c110 - c010) * fx;
   const float c01 = c001 + (c101 - c001) * fx, c11 = c011 + (c111 - c011) * fx;

@@ -17,6 +17,7 @@
 // Single-sided surfaces are read with their front side as "free" (walls face the room).
 #pragma once
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,7 @@ namespace lm {
 struct SdfOptions {
   float voxel = 0.02f;          ///< voxel edge (m)
   float margin = 0.10f;         ///< grid bounds = scene box + margin on every side
-  int bandVoxels = 3;           ///< exact-distance band half width, in voxels
+  float bandVoxels = 2.0f;      ///< exact-distance band half width, in voxels (≥ 1)
   std::size_t maxBytes = std::size_t(1) << 30;  ///< budget for build memory (grid + temporaries)
   int threads = 2;              ///< 1 = single-threaded path (always used under emscripten)
   enum class Room { Auto, Yes, No } room = Room::Auto;  ///< room rule of the sign (see above)
@@ -51,7 +52,7 @@ class SceneSDF {
   /// Trilinear signed distance and its analytic gradient (d distance / d p) at p.
   float distance(const Vec3& p, Vec3& gradient) const;
   /// Value at voxel (i, j, k) (no bounds check).
-  float at(int i, int j, int k) const { return data_[index(i, j, k)]; }
+  float at(int i, int j, int k) const { return data_.get()[index(i, j, k)]; }
 
   float voxel() const { return voxel_; }
   const Vec3& origin() const { return origin_; }       ///< min corner of the grid box
@@ -63,13 +64,16 @@ class SceneSDF {
   float floorY() const { return floorY_; }             ///< floor level (room) or scene min y
   /// Room footprint on the x-z voxel columns (nx × nz, x fastest); empty when not a room.
   const std::vector<unsigned char>& footprint() const { return footprint_; }
-  const std::vector<float>& data() const { return data_; }
+  /// nx·ny·nz values, x fastest (shared, immutable; copies of a SceneSDF share it).
+  const float* data() const { return data_.get(); }
+  std::size_t size() const { return count_; }
 
  private:
   std::size_t index(int i, int j, int k) const {
     return std::size_t(i) + std::size_t(dims_[0]) * (std::size_t(j) + std::size_t(dims_[1]) * std::size_t(k));
   }
-  std::vector<float> data_;
+  std::shared_ptr<const float> data_;
+  std::size_t count_ = 0;
   std::vector<unsigned char> footprint_;
   Vec3 origin_ = Vec3::Zero();
   float voxel_ = 0.02f;
