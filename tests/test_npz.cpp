@@ -170,6 +170,9 @@ BOOST_AUTO_TEST_CASE(corrupt_streams_fail_cleanly) {
   BOOST_CHECK(throwsLmError(z, 1000));
   BOOST_CHECK(errorOf([&] { lm::inflateRaw(z.data(), z.size(), 1000, "s"); }).find("expected size") != std::string::npos);
   BOOST_CHECK(throwsLmError(z, 60000));
+  // a size claim beyond deflate's 1032:1 ratio is rejected before allocating
+  BOOST_CHECK(throwsLmError(z, 1LL << 50));
+  BOOST_CHECK(errorOf([&] { lm::inflateRaw(z.data(), z.size(), 1LL << 50, "s"); }).find("cannot expand") != std::string::npos);
   // every truncation fails (with the expected size known)
   for (size_t cut = 0; cut < z.size(); cut += 1 + cut / 16) {
     Bytes t(z.begin(), z.begin() + static_cast<long>(cut));
@@ -193,7 +196,7 @@ BOOST_AUTO_TEST_CASE(corrupt_streams_fail_cleanly) {
   for (int k = 0; k < 2000; ++k) {
     Bytes c = randomBytes(1 + g() % 400, g());
     try {
-      lm::inflateRaw(c.data(), c.size(), 1 << 20, "garbage");
+      lm::inflateRaw(c.data(), c.size(), k % 2 ? -1 : 64 * (long long)c.size(), "garbage");
     } catch (const lm::Error&) {
       ++errors;
     }
@@ -433,6 +436,17 @@ BOOST_AUTO_TEST_CASE(malformed_archives) {
       if (z[i] == 0x50 && z[i + 1] == 0x4b && z[i + 2] == 1 && z[i + 3] == 2) { cd = i; break; }
     z[cd + 10] = 12;
     BOOST_CHECK(err(z).find("unsupported zip compression method 12") != std::string::npos);
+  }
+  // a deflate member whose central directory claims a huge uncompressed size (ZIP64 extra)
+  {
+    Bytes z = npzw::zip({{"a.npy", npzw::npyOf("<f4", {3}, f), 8}}, npzw::Zip64::kFull);
+    size_t cd = 0;
+    for (size_t i = 0; i + 4 <= z.size(); ++i)
+      if (z[i] == 0x50 && z[i + 1] == 0x4b && z[i + 2] == 1 && z[i + 3] == 2) { cd = i; break; }
+    size_t extra = cd + 46 + 5 + 4;  // ZIP64 extra data: usize first
+    for (int b = 0; b < 8; ++b) z[extra + size_t(b)] = b == 5 ? 0x10 : 0;  // 2^44 bytes
+    std::string eh = err(z);
+    BOOST_CHECK_MESSAGE(eh.find("bad.npz: a.npy: ") == 0 && oneLine(eh), eh);
   }
   // missing file
   std::string em = errorOf([] { lm::readNpz(tmpPath("does_not_exist.npz")); });

@@ -5,6 +5,7 @@
 // incomplete codes are rejected, except the single-code distance tree RFC 1951 allows), back
 // references may not reach before the start of the output, and the output is limited to
 // expectedSize (when given) or kMaxInflateOutput.
+#include <algorithm>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -155,7 +156,8 @@ class Inflater {
   Inflater(const uint8_t* data, size_t size, long long expected, const std::string& what)
       : br_(data, size, what), what_(what),
         limit_(expected >= 0 ? static_cast<size_t>(expected) : kMaxInflateOutput) {
-    if (expected >= 0) out_.reserve(static_cast<size_t>(expected));
+    // never trust a size claim for the allocation: deflate expands at most 1032:1
+    if (expected >= 0) out_.reserve(std::min(static_cast<size_t>(expected), size * 1032 + 1024));
   }
 
   std::vector<uint8_t> run() {
@@ -290,6 +292,9 @@ class Inflater {
 std::vector<uint8_t> inflateRaw(const uint8_t* data, size_t size, long long expectedSize,
                                 const std::string& what) {
   if (!data && size) throw Error(what + ": null input");
+  if (expectedSize >= 0 && static_cast<unsigned long long>(expectedSize) / 1032 > size + 1)
+    throw Error(what + ": corrupt deflate stream (" + std::to_string(size) + " bytes cannot expand to " +
+                std::to_string(expectedSize) + ")");
   Inflater inf(data, size, expectedSize, what);
   std::vector<uint8_t> out = inf.run();
   if (expectedSize >= 0 && out.size() != static_cast<size_t>(expectedSize))
