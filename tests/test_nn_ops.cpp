@@ -88,6 +88,7 @@ BOOST_AUTO_TEST_CASE(grad_elementwise_broadcast) {
   GC("mul col x row", (V{&col, &row}), mul(t.param(col), t.param(row)));
   GC("sub scalar", (V{&a, &sc}), sub(t.param(a), t.param(sc)));
   GC("scale", (V{&a}), scale(t.param(a), -2.5f));
+  GC("mul self (same node twice)", (V{&a}), ([&] { Var v = t.param(a); return mul(v, add(v, v)); }()));
   GC("addScalar", (V{&a}), addScalar(t.param(a), 0.7f));
 }
 
@@ -226,6 +227,19 @@ struct CubeWithRowSum : CustomOp {
   }
 };
 
+// The example from the tape.h documentation, verbatim.
+struct Cube : lm::nn::CustomOp {  // y = x³ elementwise
+  std::string name() const override { return "cube"; }
+  void forward(const std::vector<const Tensor*>& in, Tensor& out) override {
+    out.resize(in[0]->shape);
+    out.data = in[0]->data.array().cube().matrix();
+  }
+  void backward(const std::vector<const Tensor*>& in, const Tensor&, const Tensor& dOut,
+                const std::vector<Tensor*>& dIn) override {
+    if (dIn[0]) dIn[0]->data.array() += 3.f * in[0]->data.array().square() * dOut.data.array();
+  }
+};
+
 // Deliberately wrong backward (factor 2 instead of 3): the checker must notice.
 struct WrongCube : CubeWithRowSum {
   void backward(const std::vector<const Tensor*>& in, const Tensor&, const Tensor& dOut,
@@ -248,6 +262,8 @@ BOOST_AUTO_TEST_CASE(custom_op) {
   auto& x = rnd(ps, "x", Shape{3, 4}, rng);
   GC("custom cubeWithRowSum", (std::vector<Parameter*>{&x}),
      tanh(t.custom(std::make_shared<CubeWithRowSum>(), {t.param(x)})));
+  auto& x3 = rnd(ps, "x3", Shape{2, 3, 2}, rng);
+  GC("custom cube (doc example)", (std::vector<Parameter*>{&x3}), t.custom(std::make_shared<Cube>(), {t.param(x3)}));
   double wrong = gc::check("wrong custom op", {&x},
       [&](Tape& t) { return t.custom(std::make_shared<WrongCube>(), {t.param(x)}); }, gc::Tol(), 7, false);
   BOOST_TEST(wrong > 10.0);  // the gradient checker detects a wrong backward

@@ -112,8 +112,7 @@ const Tensor& Tape::grad(Var v) const {
   const Node& n = *nodes_[v.id];
   if (n.param) return n.param->grad;
   if (n.reached) return n.grad;
-  auto& z = const_cast<Tensor&>(zeroGrad_);
-  z = Tensor::zeros(n.value.shape);
+  zeroGrad_ = Tensor::zeros(n.value.shape);
   return zeroGrad_;
 }
 

@@ -13,11 +13,30 @@
 //   tape.backward(loss);                        // W->grad, b->grad now hold dloss/d·
 //
 // No global state: one Tape per computation; two threads may use two tapes (and must not share
-// one). clear() forgets the graph but keeps every buffer, so rebuilding the same graph in a
-// training loop does not allocate. Var handles are invalid after clear().
+// one). backward writes Parameter::grad, so two threads that backpropagate through the SAME
+// Parameter at the same time race: give each thread its own Parameter copies (or only read
+// parameters with tape.constant(p.value)). clear() forgets the graph but keeps every buffer, so
+// rebuilding the same graph in a training loop does not allocate. Var handles are invalid after
+// clear().
 //
 // Custom operations (hand-written forward and backward, e.g. body skinning, SDF lookup): derive
-// from CustomOp and call Tape::custom(op, inputs); see CustomOp below.
+// from CustomOp and call Tape::custom(op, inputs):
+//
+//   struct Cube : lm::nn::CustomOp {                       // y = x³ elementwise
+//     std::string name() const override { return "cube"; }
+//     void forward(const std::vector<const Tensor*>& in, Tensor& out) override {
+//       out.resize(in[0]->shape);
+//       out.data = in[0]->data.array().cube().matrix();
+//     }
+//     void backward(const std::vector<const Tensor*>& in, const Tensor&, const Tensor& dOut,
+//                   const std::vector<Tensor*>& dIn) override {
+//       if (dIn[0]) dIn[0]->data.array() += 3.f * in[0]->data.array().square() * dOut.data.array();
+//     }
+//   };
+//   Var y = tape.custom(std::make_shared<Cube>(), {x});
+//
+// An op with several results returns them concatenated along the last axis; callers slice().
+// Check a new op's backward with finite differences as tests/nn_gradcheck.h does.
 #pragma once
 #include <memory>
 #include <string>
@@ -125,7 +144,7 @@ class Tape {
  private:
   std::vector<std::unique_ptr<detail::Node>> nodes_;
   int count_ = 0;
-  Tensor zeroGrad_;
+  mutable Tensor zeroGrad_;  ///< returned by grad() for unreached nodes
 };
 
 }  // namespace lm::nn
