@@ -6,6 +6,7 @@ foreach(src ${LM_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE longmotion_core Boost::unit_test_framework ZLIB::ZLIB)
+  add_dependencies(${name} longmotion)  # end-to-end tests run the CLI
   target_compile_definitions(${name} PRIVATE
     LM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" LM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   add_test(NAME ${name} COMMAND ${name} --log_level=test_suite)
