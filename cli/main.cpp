@@ -11,8 +11,10 @@
 namespace lm::cli {
 // inspect subjects
 int inspectBody(const std::vector<std::string>& args);
+int inspectScene(const std::vector<std::string>& args);
 // bench subjects
 int benchBody(const std::vector<std::string>& args);
+int benchScene(const std::vector<std::string>& args);
 int benchNn(const std::vector<std::string>& args);
 // top-level commands
 int demo(const std::vector<std::string>& args);
@@ -30,12 +32,14 @@ struct Entry {
 const std::vector<Entry>& inspectTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::inspectBody, "the body model: sizes, stature, closedness, contacts; --out GLB"},
+      {"scene", lm::cli::inspectScene, "a scene file or --room SEED: bounds, SDF, walkable area, seats, beds; --png, --out"},
   };
   return t;
 }
 const std::vector<Entry>& benchTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::benchBody, "skinning forward and forward+backward, sparse vs dense weights"},
+      {"scene", lm::cli::benchScene, "SDF + contact KD-tree build for the Drake living room; lookups per second"},
       {"nn", lm::cli::benchNn, "nn runtime: MLP and PointNet forward+backward GFLOP/s vs plain Eigen matmul"},
   };
   return t;

@@ -636,14 +636,18 @@ void detectAffordances(const Scene& scene, SceneObject& obj, float floorY) {
     if (ny < 0.7f || cen.y() < lo || cen.y() >= hi) continue;
     area[size_t(std::min(nb - 1, int((cen.y() - lo) / bin)))] += a;
   }
-  // Best 3-bin window (cushions are curved).
-  int best = -1;
-  double bestA = 0;
+  // 3-bin windows (cushions are curved): the highest window holding at least half the area of
+  // the largest one (the cushion top rather than the frame below it).
+  std::vector<double> win(size_t(nb), 0.0);
+  double maxA = 0;
   for (int i = 0; i < nb; ++i) {
-    double s = area[size_t(i)] + (i > 0 ? area[size_t(i - 1)] : 0) + (i + 1 < nb ? area[size_t(i + 1)] : 0);
-    if (s > bestA) { bestA = s; best = i; }
+    win[size_t(i)] = area[size_t(i)] + (i > 0 ? area[size_t(i - 1)] : 0) + (i + 1 < nb ? area[size_t(i + 1)] : 0);
+    maxA = std::max(maxA, win[size_t(i)]);
   }
-  if (best < 0 || bestA < 0.01) return;  // < 100 cm² of horizontal surface
+  if (maxA < 0.01) return;  // < 100 cm² of horizontal surface
+  int best = -1;
+  for (int i = nb - 1; i >= 0 && best < 0; --i)
+    if (win[size_t(i)] >= 0.5 * maxA) best = i;
   const float y0 = lo + (float(best) - 1.0f) * bin, y1 = lo + (float(best) + 2.0f) * bin;
   const float h = obj.headingDeg * float(M_PI) / 180.0f;
   const float ch = std::cos(h), sh = std::sin(h);

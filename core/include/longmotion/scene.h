@@ -76,10 +76,11 @@ Scene loadSceneFromMemory(const std::string& bytes, const std::string& name,
 /// "table", "desk", "wall", "floor", ...); "" when nothing matches.
 std::string guessCategory(const std::string& name);
 
-/// Fills obj.affordances from its triangles for seat-like (chair, sofa, bench, stool, armchair,
-/// ottoman, toilet) and bed categories: the largest upward-facing area in the seat height band
-/// (0.25–0.75 m above floorY; beds 0.2–0.9 m), its extent in the object's local frame and the
-/// object's heading. Objects of other categories get none.
+/// Fills obj.affordances from its triangles for seat-like (chair, sofa, bench, stool, ottoman,
+/// toilet) and bed categories: upward-facing area in the height band (0.25–0.75 m above floorY;
+/// beds 0.2–0.9 m) binned by 2 cm; the highest 6 cm window with ≥ half the largest window's area
+/// (the cushion / mattress top) gives the height (area-weighted) and its extent in the object's
+/// local frame; facing = the object's heading. Objects of other categories get none.
 void detectAffordances(const Scene& scene, SceneObject& obj, float floorY = 0.0f);
 
 }  // namespace lm
