@@ -7,7 +7,8 @@
 //                  FLOPs = forward + dW of every layer + dX of layers 2 and 3 (points need no gradient).
 // matmul_gflops:   the same six GEMMs as one MLP iteration in plain Eigen (preallocated outputs,
 //                  noalias), i.e. the ceiling the MLP is measured against (goal: mlp ≥ 70 %).
-// Each figure is the best of several timed repetitions after a warm-up (shared machines are noisy).
+// Each figure is the best of several timed repetitions after a warm-up (shared machines are noisy);
+// the MLP and its GEMMs are timed alternately so both see the same load.
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -68,7 +69,6 @@ int benchNn(const std::vector<std::string>& argv) {
     tape.backward(y, seedOut);
   };
   const double mlpFlops = 3.0 * 2.0 * B * (double(I) * Hd + double(Hd) * O);
-  double mlpS = bestSeconds(mlpIter, reps, 4);
 
   // ---------------------------------------------------------------- the same GEMMs in plain Eigen
   Mat X = x.data, W1 = ps.get("head.0.weight").value.data, W2 = ps.get("head.1.weight").value.data;
@@ -81,7 +81,14 @@ int benchNn(const std::vector<std::string>& argv) {
     dW1.noalias() = dH.transpose() * X;
     dX.noalias() = dH * W1;
   };
-  double gemmS = bestSeconds(gemmIter, reps, 4);
+  // Interleave the two so both see the same machine load (shared VMs drift by ±20 %).
+  double mlpS = 1e30, gemmS = 1e30;
+  mlpIter();
+  gemmIter();
+  for (int r = 0; r < reps; ++r) {
+    mlpS = std::min(mlpS, bestSeconds(mlpIter, 1, 4));
+    gemmS = std::min(gemmS, bestSeconds(gemmIter, 1, 4));
+  }
 
   // square matmul for context
   const int S = 512;

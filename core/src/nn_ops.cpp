@@ -1,5 +1,6 @@
 // longmotion nn — basic ops: matmul/linear, broadcasting elementwise, unary, shape, reductions.
 #include <cmath>
+#include <cstring>
 
 #include "nn_internal.h"
 
@@ -132,6 +133,29 @@ void backwardBinary(Tape& t, Node& n) {
 }
 
 // ---------------------------------------------------------------- unary
+// out (+)= (x > 0 ? v : q·v), exact. Written with integer masks so that GCC and clang vectorize
+// it: Eigen's select() and every `x > 0 ? a : b` form compiled to a scalar loop with a branch,
+// mispredicted on random signs (~20× slower on 8M elements). x may equal v (both only read);
+// out is a distinct buffer. x > 0 is tested on the bit pattern (positive non-zero; NaN with the
+// sign bit clear counts as positive).
+__attribute__((noinline)) void leakyMul(const float* __restrict x, const float* __restrict v, float* __restrict out,
+                                        int64_t n, float q, bool accumulate) {
+  for (int64_t k = 0; k < n; ++k) {
+    int32_t xi;
+    std::memcpy(&xi, x + k, 4);
+    const uint32_t mask = uint32_t(-int32_t(xi > 0));
+    const float vq = v[k] * q;
+    uint32_t a, b;
+    std::memcpy(&a, v + k, 4);
+    std::memcpy(&b, &vq, 4);
+    const uint32_t r = (a & mask) | (b & ~mask);
+    float f;
+    std::memcpy(&f, &r, 4);
+    if (accumulate) out[k] += f;
+    else out[k] = f;
+  }
+}
+
 Var unary(int op, const char* name, Var a, float p = 0.f) {
   Tape& t = tapeOf(name, {a});
   const Tensor& X = t.val(a.id);
@@ -145,7 +169,7 @@ Var unary(int op, const char* name, Var a, float p = 0.f) {
     case kScale: y = x * p; break;
     case kAddScalar: y = x + p; break;
     case kRelu: y = x.max(0.f); break;
-    case kLeakyRelu: y = (x > 0.f).select(x, x * p); break;
+    case kLeakyRelu: leakyMul(X.ptr(), X.ptr(), n.value.ptr(), X.numel(), p, false); break;
     case kTanh: y = x.tanh(); break;
     case kSigmoid: y = 1.f / (1.f + (-x).exp()); break;
     case kExp: y = x.exp(); break;
@@ -168,8 +192,12 @@ void backwardUnary(Tape& t, Node& n) {
   switch (n.op) {
     case kScale: dx += dy * p; break;
     case kAddScalar: dx += dy; break;
-    case kRelu: dx += (x > 0.f).select(dy, 0.f); break;
-    case kLeakyRelu: dx += (x > 0.f).select(dy, dy * p); break;
+    case kRelu:
+    case kLeakyRelu: {
+      const float q = n.op == kRelu ? 0.f : p;
+      leakyMul(x.data(), dy.data(), dx.data(), x.size(), q, true);
+      break;
+    }
     case kTanh: dx += dy * (1.f - y.square()); break;
     case kSigmoid: dx += dy * y * (1.f - y); break;
     case kExp: dx += dy * y; break;
