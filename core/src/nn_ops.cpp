@@ -102,16 +102,17 @@ void backwardBinary(Tape& t, Node& n) {
   const Tensor &A = t.val(a), &B = t.val(b), &dY = n.grad;
   bool ga = t.needsGrad(a), gb = t.needsGrad(b);
   if (n.i[0]) {  // same shape
+    bool as;
     if (ga) {
-      auto da = flat(t.gradAcc(a));
-      if (n.op == kMul) da += flat(dY) * flat(B);
-      else da += flat(dY);
+      auto da = flat(t.gradOut(a, as));
+      if (n.op == kMul) { if (as) da = flat(dY) * flat(B); else da += flat(dY) * flat(B); }
+      else { if (as) da = flat(dY); else da += flat(dY); }
     }
     if (gb) {
-      auto db = flat(t.gradAcc(b));
-      if (n.op == kMul) db += flat(dY) * flat(A);
-      else if (n.op == kSub) db -= flat(dY);
-      else db += flat(dY);
+      auto db = flat(t.gradOut(b, as));
+      if (n.op == kMul) { if (as) db = flat(dY) * flat(A); else db += flat(dY) * flat(A); }
+      else if (n.op == kSub) { if (as) db = -flat(dY); else db -= flat(dY); }
+      else { if (as) db = flat(dY); else db += flat(dY); }
     }
     return;
   }
@@ -187,23 +188,28 @@ void backwardUnary(Tape& t, Node& n) {
   auto x = flat(t.val(a));
   auto y = flat(n.value);
   auto dy = flat(n.grad);
-  auto dx = flat(t.gradAcc(a));
+  bool as;
+  auto dx = flat(t.gradOut(a, as));
   float p = n.f[0];
+  auto put = [&](const auto& e) {
+    if (as) dx = e;
+    else dx += e;
+  };
   switch (n.op) {
-    case kScale: dx += dy * p; break;
-    case kAddScalar: dx += dy; break;
+    case kScale: put(dy * p); break;
+    case kAddScalar: put(dy); break;
     case kRelu:
     case kLeakyRelu: {
       const float q = n.op == kRelu ? 0.f : p;
-      leakyMul(x.data(), dy.data(), dx.data(), x.size(), q, true);
+      leakyMul(x.data(), dy.data(), dx.data(), x.size(), q, !as);
       break;
     }
-    case kTanh: dx += dy * (1.f - y.square()); break;
-    case kSigmoid: dx += dy * y * (1.f - y); break;
-    case kExp: dx += dy * y; break;
-    case kLog: dx += dy / x; break;
-    case kSquare: dx += 2.f * dy * x; break;
-    case kAbs: dx += dy * x.sign(); break;
+    case kTanh: put(dy * (1.f - y.square())); break;
+    case kSigmoid: put(dy * y * (1.f - y)); break;
+    case kExp: put(dy * y); break;
+    case kLog: put(dy / x); break;
+    case kSquare: put(2.f * dy * x); break;
+    case kAbs: put(dy * x.sign()); break;
     default: break;
   }
 }
@@ -397,13 +403,23 @@ bool backwardBasic(Tape& t, int id) {
   switch (n.op) {
     case kMatMul: {
       int a = n.inputs[0], b = n.inputs[1];
-      if (t.needsGrad(a)) t.gradAcc(a).data.noalias() += dY.data * t.val(b).data.transpose();
+      bool as;
+      if (t.needsGrad(a)) {
+        Mat& G = t.gradOut(a, as).data;
+        if (as) G.noalias() = dY.data * t.val(b).data.transpose();
+        else G.noalias() += dY.data * t.val(b).data.transpose();
+      }
       if (t.needsGrad(b)) t.gradAcc(b).data.noalias() += t.val(a).data.transpose() * dY.data;
       return true;
     }
     case kLinear: {
       int x = n.inputs[0], W = n.inputs[1], b = n.inputs[2];
-      if (t.needsGrad(x)) t.gradAcc(x).data.noalias() += dY.data * t.val(W).data;
+      bool as;
+      if (t.needsGrad(x)) {
+        Mat& G = t.gradOut(x, as).data;
+        if (as) G.noalias() = dY.data * t.val(W).data;
+        else G.noalias() += dY.data * t.val(W).data;
+      }
       if (t.needsGrad(W)) t.gradAcc(W).data.noalias() += dY.data.transpose() * t.val(x).data;
       if (b >= 0 && t.needsGrad(b)) {
         Eigen::Map<Eigen::RowVectorXf> db(t.gradAcc(b).ptr(), dY.data.cols());
@@ -450,7 +466,12 @@ bool backwardBasic(Tape& t, int id) {
     }
     case kReshape: {
       int x = n.inputs[0];
-      if (t.needsGrad(x)) flat(t.gradAcc(x)) += flat(dY);
+      bool as;
+      if (t.needsGrad(x)) {
+        auto g = flat(t.gradOut(x, as));
+        if (as) g = flat(dY);
+        else g += flat(dY);
+      }
       return true;
     }
     case kSumAll: {

@@ -135,15 +135,17 @@ bool backwardSpecial(Tape& t, int id) {
       if (!t.needsGrad(x)) return true;
       const Shape& s = t.val(x).shape;
       int B = s.d[0], N = s.d[1];
-      Mat& dX = t.gradAcc(x).data;
+      bool as;
+      Mat& dX = t.gradOut(x, as).data;
       for (int b = 0; b < B; ++b) {
         auto yb = n.value.data.middleRows(Eigen::Index(b) * N, N);  // x̂
         auto gb = dY.data.middleRows(Eigen::Index(b) * N, N);
         Eigen::RowVectorXf mg = gb.colwise().sum() / float(N);
         Eigen::RowVectorXf mgy = (gb.array() * yb.array()).colwise().sum().matrix() / float(N);
         auto dxb = dX.middleRows(Eigen::Index(b) * N, N);
-        dxb.array() += ((gb.rowwise() - mg).array() - yb.array().rowwise() * mgy.array()).rowwise() *
-                       n.aux.row(b).array();
+        auto e = ((gb.rowwise() - mg).array() - yb.array().rowwise() * mgy.array()).rowwise() * n.aux.row(b).array();
+        if (as) dxb.array() = e;
+        else dxb.array() += e;
       }
       return true;
     }

@@ -61,6 +61,18 @@ Tensor& Tape::gradAcc(int id) {
   return n.grad;
 }
 
+Tensor& Tape::gradOut(int id, bool& assign) {
+  Node& n = *nodes_[id];
+  assign = false;
+  if (n.param) return n.param->grad;
+  if (!n.reached) {
+    n.grad.resize(n.value.shape);
+    n.reached = true;
+    assign = true;
+  }
+  return n.grad;
+}
+
 Var Tape::constant(const Tensor& t) {
   int id = newNode(detail::kLeaf, t.shape, false);
   nodes_[id]->value.data = t.data;

@@ -137,6 +137,9 @@ class Tape {
   const Tensor& val(int id) const;
   /// Gradient buffer of node id for accumulation (zeroed on first touch in a pass).
   Tensor& gradAcc(int id);
+  /// Like gradAcc, but on first touch skips the zeroing and sets assign = true: the caller must
+  /// then WRITE every element (=) instead of accumulating (+=). Saves a memset per node.
+  Tensor& gradOut(int id, bool& assign);
   bool needsGrad(int id) const { return nodes_[id]->requiresGrad; }
   /// Throws lm::Error "<what>: input is not from this tape / is none" if v is unusable here.
   void check(Var v, const char* what) const;
