@@ -616,62 +616,74 @@ void detectAffordances(const Scene& scene, SceneObject& obj, float floorY) {
   const bool bed = c == "bed";
   const bool seat = c == "chair" || c == "sofa" || c == "bench" || c == "stool" || c == "ottoman" || c == "toilet";
   obj.affordances.clear();
-  if (!bed && !seat) return;
-  const float lo = floorY + (bed ? 0.20f : 0.25f), hi = floorY + (bed ? 0.90f : 0.75f);
-  const float bin = 0.02f;
-  const int nb = int(std::ceil((hi - lo) / bin));
-  std::vector<double> area(size_t(nb), 0.0);
-  auto triInfo = [&](int f, Vec3& cen, float& a, float& ny) {
-    Vec3 p0 = scene.vertices.row(scene.faces(f, 0)).transpose();
-    Vec3 p1 = scene.vertices.row(scene.faces(f, 1)).transpose();
-    Vec3 p2 = scene.vertices.row(scene.faces(f, 2)).transpose();
-    Vec3 n = (p1 - p0).cross(p2 - p0);
-    a = 0.5f * n.norm();
-    ny = a > 0 ? n.y() / (2 * a) : 0;
-    cen = (p0 + p1 + p2) / 3.0f;
-  };
-  for (int f = obj.firstTriangle; f < obj.firstTriangle + obj.triangleCount; ++f) {
-    Vec3 cen; float a, ny;
-    triInfo(f, cen, a, ny);
-    if (ny < 0.7f || cen.y() < lo || cen.y() >= hi) continue;
-    area[size_t(std::min(nb - 1, int((cen.y() - lo) / bin)))] += a;
-  }
-  // 3-bin windows (cushions are curved): the highest window holding at least half the area of
-  // the largest one (the cushion top rather than the frame below it).
-  std::vector<double> win(size_t(nb), 0.0);
-  double maxA = 0;
-  for (int i = 0; i < nb; ++i) {
-    win[size_t(i)] = area[size_t(i)] + (i > 0 ? area[size_t(i - 1)] : 0) + (i + 1 < nb ? area[size_t(i + 1)] : 0);
-    maxA = std::max(maxA, win[size_t(i)]);
-  }
-  if (maxA < 0.01) return;  // < 100 cm² of horizontal surface
-  int best = -1;
-  for (int i = nb - 1; i >= 0 && best < 0; --i)
-    if (win[size_t(i)] >= 0.5 * maxA) best = i;
-  const float y0 = lo + (float(best) - 1.0f) * bin, y1 = lo + (float(best) + 2.0f) * bin;
+  if ((!bed && !seat) || obj.triangleCount == 0) return;
+  const float lo = floorY + (bed ? 0.20f : 0.25f), hi = floorY + (bed ? 0.90f : c == "stool" ? 0.95f : 0.75f);
   const float h = obj.headingDeg * float(M_PI) / 180.0f;
   const float ch = std::cos(h), sh = std::sin(h);
   // Local frame: local z = facing (sin h, cos h), local x = (cos h, −sin h).
-  float xmin = 1e9f, xmax = -1e9f, zmin = 1e9f, zmax = -1e9f, ymax = -1e9f;
-  double ysum = 0, asum = 0;
-  for (int f = obj.firstTriangle; f < obj.firstTriangle + obj.triangleCount; ++f) {
-    Vec3 cen; float a, ny;
-    triInfo(f, cen, a, ny);
-    if (ny < 0.7f || cen.y() < y0 || cen.y() >= y1) continue;
-    ysum += double(a) * cen.y();
-    asum += a;
+  auto toLocal = [&](const Vec3& v) { return Eigen::Vector2f(v.x() * ch - v.z() * sh, v.x() * sh + v.z() * ch); };
+  Eigen::Vector2f lmin(1e9f, 1e9f), lmax(-1e9f, -1e9f);
+  for (int f = obj.firstTriangle; f < obj.firstTriangle + obj.triangleCount; ++f)
     for (int k = 0; k < 3; ++k) {
-      Vec3 v = scene.vertices.row(scene.faces(f, k)).transpose();
-      float lx = v.x() * ch - v.z() * sh, lz = v.x() * sh + v.z() * ch;
-      xmin = std::min(xmin, lx); xmax = std::max(xmax, lx);
-      zmin = std::min(zmin, lz); zmax = std::max(zmax, lz);
-      ymax = std::max(ymax, v.y());
+      Eigen::Vector2f l = toLocal(scene.vertices.row(scene.faces(f, k)).transpose());
+      lmin = lmin.cwiseMin(l);
+      lmax = lmax.cwiseMax(l);
     }
+  // Top surface per 3 cm cell (local x-z): the highest upward-facing point. Triangles larger than a
+  // cell are sampled on a barycentric lattice.
+  const float cell = 0.03f;
+  const int nx = std::max(1, int(std::ceil((lmax.x() - lmin.x()) / cell))), nz = std::max(1, int(std::ceil((lmax.y() - lmin.y()) / cell)));
+  std::vector<float> top(size_t(nx) * size_t(nz), -1e9f);
+  for (int f = obj.firstTriangle; f < obj.firstTriangle + obj.triangleCount; ++f) {
+    const Vec3 p0 = scene.vertices.row(scene.faces(f, 0)).transpose();
+    const Vec3 p1 = scene.vertices.row(scene.faces(f, 1)).transpose();
+    const Vec3 p2 = scene.vertices.row(scene.faces(f, 2)).transpose();
+    const Vec3 n = (p1 - p0).cross(p2 - p0);
+    const float area2 = n.norm();
+    if (!(area2 > 0) || n.y() / area2 < 0.7f) continue;
+    const int m = std::min(64, std::max(1, int(std::ceil(std::sqrt(0.5f * area2) / (0.5f * cell)))));
+    for (int i = 0; i <= m; ++i)
+      for (int j = 0; i + j <= m; ++j) {
+        const float u = (float(i) + (i + j < m ? 1.0f / 3 : 0)) / float(m), v = (float(j) + (i + j < m ? 1.0f / 3 : 0)) / float(m);
+        if (u + v > 1.0f) continue;
+        const Vec3 q = p0 + u * (p1 - p0) + v * (p2 - p0);
+        const Eigen::Vector2f l = toLocal(q);
+        const int ci = std::clamp(int((l.x() - lmin.x()) / cell), 0, nx - 1), ck = std::clamp(int((l.y() - lmin.y()) / cell), 0, nz - 1);
+        float& t = top[size_t(ci) + size_t(nx) * size_t(ck)];
+        t = std::max(t, q.y());
+      }
   }
+  // Histogram of exposed top area by height (2 cm bins), best 3-bin window.
+  const float bin = 0.02f;
+  const int nb = int(std::ceil((hi - lo) / bin));
+  std::vector<double> area(size_t(nb), 0.0);
+  for (float t : top)
+    if (t >= lo && t < hi) area[size_t(std::min(nb - 1, int((t - lo) / bin)))] += double(cell) * cell;
+  int best = -1;
+  double bestA = 0;
+  for (int i = 0; i < nb; ++i) {
+    const double w = area[size_t(i)] + (i > 0 ? area[size_t(i - 1)] : 0) + (i + 1 < nb ? area[size_t(i + 1)] : 0);
+    if (w > bestA + 1e-12) { bestA = w; best = i; }
+  }
+  if (best < 0 || bestA < 0.01) return;  // < 100 cm² of exposed horizontal surface
+  const float y0 = lo + (float(best) - 1.0f) * bin, y1 = lo + (float(best) + 2.0f) * bin;
+  float xmin = 1e9f, xmax = -1e9f, zmin = 1e9f, zmax = -1e9f;
+  double ysum = 0, cnt = 0;
+  for (int k = 0; k < nz; ++k)
+    for (int i = 0; i < nx; ++i) {
+      const float t = top[size_t(i) + size_t(nx) * size_t(k)];
+      if (t < y0 || t >= y1) continue;
+      xmin = std::min(xmin, lmin.x() + float(i) * cell); xmax = std::max(xmax, lmin.x() + float(i + 1) * cell);
+      zmin = std::min(zmin, lmin.y() + float(k) * cell); zmax = std::max(zmax, lmin.y() + float(k + 1) * cell);
+      ysum += t;
+      cnt += 1;
+    }
   Affordance af;
   af.kind = bed ? Affordance::Kind::BedTop : Affordance::Kind::Seat;
+  xmin = std::max(xmin, lmin.x()); xmax = std::min(xmax, lmax.x());
+  zmin = std::max(zmin, lmin.y()); zmax = std::min(zmax, lmax.y());
   const float cx = 0.5f * (xmin + xmax), cz = 0.5f * (zmin + zmax);
-  af.center = Vec3(cx * ch + cz * sh, float(ysum / asum), -cx * sh + cz * ch);
+  af.center = Vec3(cx * ch + cz * sh, float(ysum / cnt), -cx * sh + cz * ch);
   af.halfWidth = 0.5f * (xmax - xmin);
   af.halfDepth = 0.5f * (zmax - zmin);
   af.headingDeg = obj.headingDeg;

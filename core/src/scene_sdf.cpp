@@ -525,6 +525,26 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
         const size_t base = g.idx(ijk[0], ijk[1], ijk[2]);
         auto b = sorted.begin() + start[size_t(l)], e = sorted.begin() + start[size_t(l) + 1];
         std::sort(b, e);
+        // Merge crossings at the same depth (shared faces of touching parts, duplicate hits on
+        // shared edges): keep one with the net facing, drop pairs that cancel (the ray leaves one
+        // solid and enters another, or grazes).
+        {
+          auto w = b;
+          for (auto r = b; r != e;) {
+            auto q = r;
+            int net = 0;
+            bool dupSame = true;
+            while (q != e && q->first - r->first <= 1e-5f) {
+              net += q->second > 0 ? 1 : -1;
+              dupSame = dupSame && ((q->second > 0) == (r->second > 0));
+              ++q;
+            }
+            if (dupSame) { *w++ = {r->first, r->second > 0 ? 1.0f : -1.0f}; }
+            else if (net != 0) { *w++ = {r->first, net > 0 ? 1.0f : -1.0f}; }
+            r = q;
+          }
+          e = w;
+        }
         const int m = int(e - b);
         int p = 0;  // crossings with depth < position
         for (int t = 0; t < na_; ++t) {

@@ -77,10 +77,10 @@ Scene loadSceneFromMemory(const std::string& bytes, const std::string& name,
 std::string guessCategory(const std::string& name);
 
 /// Fills obj.affordances from its triangles for seat-like (chair, sofa, bench, stool, ottoman,
-/// toilet) and bed categories: upward-facing area in the height band (0.25–0.75 m above floorY;
-/// beds 0.2–0.9 m) binned by 2 cm; the highest 6 cm window with ≥ half the largest window's area
-/// (the cushion / mattress top) gives the height (area-weighted) and its extent in the object's
-/// local frame; facing = the object's heading. Objects of other categories get none.
+/// toilet) and bed categories: the exposed top surface (highest upward-facing point per 3 cm cell
+/// of the object's local x-z frame) is histogrammed by height within the band (0.25–0.75 m above
+/// floorY; stools to 0.95 m; beds 0.2–0.9 m); the 6 cm window with the most area gives the top
+/// height (mean) and extent (local frame); facing = the object's heading. Others get none.
 void detectAffordances(const Scene& scene, SceneObject& obj, float floorY = 0.0f);
 
 }  // namespace lm
