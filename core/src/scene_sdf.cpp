@@ -546,6 +546,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
           e = w;
         }
         const int m = int(e - b);
+        if (m == 0) continue;  // every ray of this line escapes: no votes
         int p = 0;  // crossings with depth < position
         for (int t = 0; t < na_; ++t) {
           const size_t id = base + stride * size_t(t);
@@ -573,47 +574,60 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
   }
   // inside[id]: 1 inside, 0 outside (free voxels and rule voxels now; barrier voxels below).
   Buf<unsigned char>& inside = votes;  // reuse: votes are consumed voxel by voxel
-  // Per-triangle side tallies from labelled free voxels in the band.
-  std::vector<int> tally(size_t(F) * 4, 0);  // [side+ out, side+ in, side- out, side- in]
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j) {
-      size_t id = g.idx(0, j, k);
-      for (int i = 0; i < nx; ++i, ++id) {
-        if (cls[id] == 2) { inside[id] = 1; continue; }
-        if (cls[id] == 1) { inside[id] = 0; continue; }
-        const int vin = votes[id] & 15, vout = votes[id] >> 4;
-        unsigned char lab = compInside[size_t(S[id])];
-        if (vin >= 4 && vout <= 1) lab = 1;
-        inside[id] = lab;
-        if (D[id] <= band && T[id] >= 0) {
+  // Per-triangle side tallies from labelled free voxels in the band (per worker, then summed).
+  const int workers = std::max(1, std::min(threads, nz));
+  std::vector<std::vector<int>> tallies(static_cast<size_t>(workers));
+  detail::parallelFor(nz, workers, [&](int kb, int ke, int w) {
+    std::vector<int>& tally = tallies[size_t(w)];
+    tally.assign(size_t(F) * 4, 0);  // [side+ out, side+ in, side- out, side- in]
+    for (int k = kb; k < ke; ++k)
+      for (int j = 0; j < ny; ++j) {
+        size_t id = g.idx(0, j, k);
+        for (int i = 0; i < nx; ++i, ++id) {
+          if (cls[id] == 2) { inside[id] = 1; continue; }
+          if (cls[id] == 1) { inside[id] = 0; continue; }
+          const int vin = votes[id] & 15, vout = votes[id] >> 4;
+          unsigned char lab = compInside[size_t(S[id])];
+          if (vin >= 4 && vout <= 1) lab = 1;
+          inside[id] = lab;
+          if (D[id] <= band && T[id] >= 0) {
+            const int f = T[id];
+            const auto& t = tris[size_t(f)];
+            const Vec3& n = normal[size_t(f)];
+            const float side = n.x() * (g.c(0, i) - t.ax) + n.y() * (g.c(1, j) - t.ay) + n.z() * (g.c(2, k) - t.az);
+            tally[size_t(f) * 4 + (side >= 0 ? 0 : 2) + lab]++;
+          }
+        }
+      }
+  });
+  std::vector<int>& tally = tallies[0];
+  for (int w = 1; w < workers; ++w)
+    for (size_t q = 0; q < tally.size(); ++q) tally[q] += tallies[size_t(w)][q];
+  detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
+    for (int k = kb; k < ke; ++k)
+      for (int j = 0; j < ny; ++j) {
+        size_t id = g.idx(0, j, k);
+        for (int i = 0; i < nx; ++i, ++id) {
+          if (cls[id] != 1) continue;
           const int f = T[id];
+          if (f < 0) continue;
           const auto& t = tris[size_t(f)];
           const Vec3& n = normal[size_t(f)];
           const float side = n.x() * (g.c(0, i) - t.ax) + n.y() * (g.c(1, j) - t.ay) + n.z() * (g.c(2, k) - t.az);
-          tally[size_t(f) * 4 + (side >= 0 ? 0 : 2) + lab]++;
+          const int* ty = &tally[size_t(f) * 4];
+          const int so = side >= 0 ? 0 : 2, oo = 2 - so;
+          unsigned char lab;
+          if (ty[so] + ty[so + 1] > 0) lab = ty[so + 1] > ty[so];
+          else if (ty[oo] + ty[oo + 1] > 0) lab = !(ty[oo + 1] > ty[oo]);
+          else lab = side < 0;
+          inside[id] = lab;
         }
       }
-    }
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j) {
-      size_t id = g.idx(0, j, k);
-      for (int i = 0; i < nx; ++i, ++id) {
-        if (cls[id] != 1) continue;
-        const int f = T[id];
-        if (f < 0) continue;
-        const auto& t = tris[size_t(f)];
-        const Vec3& n = normal[size_t(f)];
-        const float side = n.x() * (g.c(0, i) - t.ax) + n.y() * (g.c(1, j) - t.ay) + n.z() * (g.c(2, k) - t.az);
-        const int* ty = &tally[size_t(f) * 4];
-        const int so = side >= 0 ? 0 : 2, oo = 2 - so;
-        unsigned char lab;
-        if (ty[so] + ty[so + 1] > 0) lab = ty[so + 1] > ty[so];
-        else if (ty[oo] + ty[oo + 1] > 0) lab = !(ty[oo + 1] > ty[oo]);
-        else lab = side < 0;
-        inside[id] = lab;
-      }
-    }
-  for (size_t id = 0; id < N; ++id) if (inside[id]) D[id] = -D[id];
+  });
+  detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
+    const size_t a = size_t(kb) * size_t(nx) * size_t(ny), b = size_t(ke) * size_t(nx) * size_t(ny);
+    for (size_t id = a; id < b; ++id) if (inside[id]) D[id] = -D[id];
+  });
 
   tick("labels");
   out.data_ = std::shared_ptr<const float>(D.release(), [](const float* q) { std::free(const_cast<float*>(q)); });
