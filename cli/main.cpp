@@ -11,6 +11,7 @@
 namespace lm::cli {
 // inspect subjects
 int inspectBody(const std::vector<std::string>& args);
+int inspectBvh(const std::vector<std::string>& args);
 int inspectScene(const std::vector<std::string>& args);
 // bench subjects
 int benchBody(const std::vector<std::string>& args);
@@ -32,6 +33,7 @@ struct Entry {
 const std::vector<Entry>& inspectTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::inspectBody, "the body model: sizes, stature, closedness, contacts; --out GLB"},
+      {"bvh", lm::cli::inspectBvh, "a BVH clip retargeted onto the default body: fidelity metrics; --out GLB"},
       {"scene", lm::cli::inspectScene, "a scene file or --room SEED: bounds, SDF, walkable area, seats, beds; --png, --out"},
   };
   return t;
