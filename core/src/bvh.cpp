@@ -205,7 +205,9 @@ std::string writeBvh(const BvhClip& clip) {
   static const char* names[] = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"};
   std::vector<std::vector<int>> children(clip.joints.size());
   for (size_t j = 1; j < clip.joints.size(); ++j) children[clip.joints[j].parent].push_back(int(j));
+  std::vector<int> order;  // the file lists joints depth-first; frame values follow that order
   std::function<void(int, int)> emit = [&](int j, int depth) {
+    order.push_back(j);
     const std::string ind(depth, '\t');
     const BvhJoint& J = clip.joints[j];
     o << ind << (J.parent < 0 ? "ROOT " : "JOINT ") << J.name << "\n" << ind << "{\n";
@@ -223,7 +225,12 @@ std::string writeBvh(const BvhClip& clip) {
   emit(0, 0);
   o << "MOTION\nFrames: " << clip.numFrames() << "\nFrame Time: " << clip.frameTime << "\n";
   for (int f = 0; f < clip.numFrames(); ++f) {
-    for (int c = 0; c < clip.numChannels; ++c) o << (c ? " " : "") << clip.frames(f, c);
+    bool first = true;
+    for (int j : order)
+      for (size_t k = 0; k < clip.joints[j].channels.size(); ++k) {
+        o << (first ? "" : " ") << clip.frames(f, clip.joints[j].firstChannel + int(k));
+        first = false;
+      }
     o << "\n";
   }
   return o.str();

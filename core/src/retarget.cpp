@@ -174,7 +174,9 @@ Mapping buildMapping(const BvhClip& clip, const Spec& sp, const std::array<Vec3d
     acc += ours[k + 1];
     const double want = acc / ourTotal * cum.back();
     size_t seg = 0;
-    while (seg + 2 < cum.size() && cum[seg + 1] < want) ++seg;
+    // a point at (or within rounding of) a segment's end belongs to the next segment, whose
+    // joint is the one that rotates the bone starting there
+    while (seg + 2 < cum.size() && cum[seg + 1] < want + 1e-9) ++seg;
     const double len = cum[seg + 1] - cum[seg];
     SourcePoint s;
     s.seg = int(seg);
