@@ -4,8 +4,14 @@
 #define BOOST_TEST_MODULE smplx
 #include <boost/test/unit_test.hpp>
 
+#include <sys/stat.h>
+#include <sys/wait.h>
+
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include "longmotion/mannequin.h"
 #include "longmotion/smplx_loader.h"
@@ -354,4 +360,52 @@ BOOST_AUTO_TEST_CASE(malformed_models) {
     std::string e = loadError(z, "corrupt.npz");
     BOOST_CHECK(!e.empty());
   }
+}
+
+// `longmotion inspect body --smplx FILE` on a good file, a non-zip and a wrong shape: exit status
+// and one clear error line (the CLI prints lm::Error::what()). Skipped if the CLI is not built.
+BOOST_AUTO_TEST_CASE(cli_inspect_smplx) {
+  const char* cli = std::getenv("LONGMOTION_CLI");
+  struct stat st;
+  if (!cli || stat(cli, &st) != 0) {
+    BOOST_TEST_MESSAGE("SKIPPED: LONGMOTION_CLI not set or not built (run through ctest)");
+    return;
+  }
+  auto run = [&](const std::string& file, std::string& out, std::string& err) {
+    std::string o = tmpPath("cli.out"), e = tmpPath("cli.err");
+    std::string cmd = std::string("'") + cli + "' inspect body --smplx '" + file + "' --json > '" + o + "' 2> '" + e + "'";
+    int rc = std::system(cmd.c_str());
+    auto slurp = [](const std::string& p) { std::ifstream f(p); std::stringstream ss; ss << f.rdbuf(); return ss.str(); };
+    out = slurp(o);
+    err = slurp(e);
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  lm::BodyModel src = synth::syntheticBody(true);
+  WriteOptions o;
+  o.method = 8;
+  o.zip64 = npzw::Zip64::kNumpy;
+  std::string good = tmpPath("cli_good.npz");
+  npzw::writeFile(good, toZip(smplxMembers(src, o), o));
+  std::string out, err;
+  int rc = run(good, out, err);
+  BOOST_CHECK_MESSAGE(rc == 0, "inspect body --smplx exited " << rc << ": " << err);
+  BOOST_CHECK_MESSAGE(out.find("\"joints\"") != std::string::npos && out.find("55") != std::string::npos, out);
+
+  std::string bad = tmpPath("cli_notzip.npz");
+  npzw::writeFile(bad, Bytes{'n', 'o', 't', ' ', 'a', ' ', 'z', 'i', 'p', '\n'});
+  rc = run(bad, out, err);
+  BOOST_CHECK(rc != 0);
+  BOOST_CHECK_MESSAGE(err.find(bad + ": not a zip file") != std::string::npos, err);
+  BOOST_CHECK_MESSAGE(std::count(err.begin(), err.end(), '\n') == 1, "one error line expected: " << err);
+
+  auto members = smplxMembers(src, o);
+  std::vector<float> jr(size_t(lm::kJoints) * 7, 0.1f);
+  members["J_regressor"] = npzw::npyOf("<f4", {lm::kJoints, 7}, jr);
+  std::string wrong = tmpPath("cli_wrongshape.npz");
+  npzw::writeFile(wrong, toZip(members, o));
+  rc = run(wrong, out, err);
+  BOOST_CHECK(rc != 0);
+  BOOST_CHECK_MESSAGE(err.find(wrong + ": J_regressor must have shape") != std::string::npos, err);
+  BOOST_CHECK_MESSAGE(std::count(err.begin(), err.end(), '\n') == 1, "one error line expected: " << err);
+  for (const std::string& p : {good, bad, wrong}) std::remove(p.c_str());
 }
