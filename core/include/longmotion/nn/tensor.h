@@ -71,7 +71,7 @@ struct Tensor {
   float item() const;  ///< the only value of a 1-element tensor; throws otherwise
 };
 
-/// Small deterministic RNG (splitmix64 seeding + xoshiro128+-style 64-bit state). The same seed
+/// Small deterministic RNG (xoroshiro128+, seeded through splitmix64). The same seed
 /// gives the same numbers on every platform and compiler (unlike std::normal_distribution), so
 /// native and WebAssembly builds sample identically. Not thread-safe: one per computation.
 class Rng {
