@@ -311,7 +311,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
           const int f = T[g.idx(int(c & 2047u), int((c >> 11) & 1023u), int(c >> 21))];
           if (f < 0) continue;
           D[id] = std::sqrt(tris[size_t(f)].dist2(g.c(0, i), g.c(1, j), g.c(2, k)));
-          T[id] = f;  // seeds (band voxels) are never written here, so readers see stable values
+          // T stays −1 here: only band voxels (seeds among them) need their closest triangle.
         }
       }
   });

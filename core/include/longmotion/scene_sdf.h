@@ -1,20 +1,26 @@
 // longmotion — SceneSDF: signed distance field of a scene on a voxel grid (design §5).
 //
 // Values live at voxel centres origin + (i + ½, j + ½, k + ½)·voxel; x is the fastest index.
-// Distances are exact (point–triangle) for every voxel within bandVoxels of the surface; farther
-// out each voxel takes the exact distance to the triangle closest to its nearest near-surface voxel
-// (Euclidean distance transform), which is exact for planes and within one voxel in general.
+// Distances are exact (point–triangle) for every voxel within bandVoxels (default 2) of the
+// surface; farther out each voxel takes the exact distance to the closest triangle of its nearest
+// near-surface voxel (3D Euclidean distance transform of the voxels within 0.87 voxel of the
+// surface, Felzenszwalb–Huttenlocher, with argmin): exact for planes, within one voxel in general.
 //
 // Sign (negative = inside / solid), robust to open meshes, overlapping parts and single-sided walls:
 //  1. Room rule: if the scene has a floor (an upward-facing level within 0.15 m of the bottom that
-//     covers ≥ 50 % of a footprint of ≥ 2 m²), columns outside the floor's footprint ("outside the walls") and voxels below
-//     the floor level are inside.
+//     covers ≥ 50 % of a footprint of ≥ 2 m²), columns outside the floor's footprint (holes filled;
+//     "outside the walls") and voxels below the floor level are inside. A doorway therefore ends in
+//     a virtual wall where the floor ends (the sign flips there without a surface).
 //  2. Voxels farther than half a voxel from the surface form 6-connected regions that cannot cross
 //     the surface. Each voxel casts 6 axis rays; a ray whose first hit is a back face votes inside, a
-//     front face outside, an escaping ray abstains. A region takes its majority vote; a voxel with
-//     ≥ 4 inside votes and ≤ 1 outside vote is inside regardless (holes in furniture shells).
+//     front face outside, an escaping ray abstains; coincident crossings of opposite facing (faces
+//     shared by touching parts) cancel. A region takes its majority vote (regions touching the grid
+//     border are outside unless the room rule applies); a voxel with ≥ 4 inside votes and ≤ 1
+//     outside vote is inside regardless (shells with holes, e.g. open-bottomed furniture).
 //  3. Voxels nearer than half a voxel take the majority label of their closest triangle's side.
 // Single-sided surfaces are read with their front side as "free" (walls face the room).
+// Build: std::thread workers (options.threads; one under emscripten); memory ≈ 14 bytes per voxel
+// while building, 4 bytes per voxel kept.
 #pragma once
 #include <cstddef>
 #include <memory>
