@@ -98,6 +98,12 @@ json inspect(const std::string& what, const std::string& tag) {
   BOOST_TEST((count(p, 20, 40, 190) > 0) == (j["beds"].size() > 0));
   const std::string g = readAll(glb);
   BOOST_TEST(g.compare(0, 4, "glTF") == 0);
+  // The written GLB reads back with the same triangles and objects.
+  Run back = run("inspect scene " + glb + " --json --voxel 0.05");
+  BOOST_REQUIRE_MESSAGE(back.code == 0, back.err);
+  json jb = json::parse(back.out);
+  BOOST_TEST(jb["triangles"].get<int>() == j["triangles"].get<int>());
+  BOOST_TEST(jb["objects"].size() == j["objects"].size());
   return j;
 }
 }  // namespace
