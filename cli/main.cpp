@@ -17,6 +17,8 @@ int inspectScene(const std::vector<std::string>& args);
 int benchBody(const std::vector<std::string>& args);
 int benchScene(const std::vector<std::string>& args);
 int benchNn(const std::vector<std::string>& args);
+// train subjects
+int trainPosePrior(const std::vector<std::string>& args);
 // top-level commands
 int demo(const std::vector<std::string>& args);
 }  // namespace lm::cli
@@ -58,13 +60,22 @@ int dispatch(const char* group, const std::vector<Entry>& table, const std::vect
   throw lm::Error(std::string(group) + ": unknown subject '" + args[0] + "' (see longmotion " + group + " --help)");
 }
 
+const std::vector<Entry>& trainTable() {
+  static const std::vector<Entry> t = {
+      {"pose-prior", lm::cli::trainPosePrior, "the 32-d pose VAE on the retargeted CMU training subjects"},
+  };
+  return t;
+}
+
 int inspect(const std::vector<std::string>& a) { return dispatch("inspect", inspectTable(), a); }
+int train(const std::vector<std::string>& a) { return dispatch("train", trainTable(), a); }
 int bench(const std::vector<std::string>& a) { return dispatch("bench", benchTable(), a); }
 
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
       {"demo", lm::cli::demo, "the main job: writes out/body.glb (default body, rest + sample poses)"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
+      {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
   };
   return t;
