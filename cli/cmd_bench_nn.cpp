@@ -8,7 +8,8 @@
 // matmul_gflops:   the same six GEMMs as one MLP iteration in plain Eigen (preallocated outputs,
 //                  noalias), i.e. the ceiling the MLP is measured against (goal: mlp ≥ 70 %).
 // Each figure is the best of several timed repetitions after a warm-up (shared machines are noisy);
-// the MLP and its GEMMs are timed alternately so both see the same load.
+// the MLP and its GEMMs are timed alternately, one iteration each, 8 × reps samples, so both
+// see the same load.
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -85,9 +86,14 @@ int benchNn(const std::vector<std::string>& argv) {
   double mlpS = 1e30, gemmS = 1e30;
   mlpIter();
   gemmIter();
-  for (int r = 0; r < reps; ++r) {
-    mlpS = std::min(mlpS, bestSeconds(mlpIter, 1, 4));
-    gemmS = std::min(gemmS, bestSeconds(gemmIter, 1, 4));
+  for (int r = 0; r < 8 * reps; ++r) {  // single-iteration samples, best of each
+    auto t0 = Clock::now();
+    mlpIter();
+    auto t1 = Clock::now();
+    gemmIter();
+    auto t2 = Clock::now();
+    mlpS = std::min(mlpS, std::chrono::duration<double>(t1 - t0).count());
+    gemmS = std::min(gemmS, std::chrono::duration<double>(t2 - t1).count());
   }
 
   // square matmul for context
