@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <random>
 
@@ -264,4 +265,16 @@ BOOST_AUTO_TEST_CASE(budget_and_empty_scene_errors) {
   Scene empty;
   empty.source = "empty.obj";
   BOOST_CHECK_THROW(SceneSDF::build(empty), Error);
+}
+
+BOOST_AUTO_TEST_CASE(single_thread_path_is_bit_identical) {
+  ImportOptions io;
+  io.scale = 0.69f;
+  Scene s = loadScene(dataDir() + "/scenes/furniture/kenney/bedDouble.glb", io);
+  SdfOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  SceneSDF a = SceneSDF::build(s, one), b = SceneSDF::build(s, two);
+  BOOST_REQUIRE(a.size() == b.size());
+  BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
 }

@@ -552,7 +552,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
           const size_t id = base + stride * size_t(t);
           const float pos = g.c(axis, t);
           while (p < m && (b + p)->first < pos) ++p;
-          if (S[id] < 0) continue;
+          if (cls[id] != 0) continue;  // free voxels only (cls is 1 byte, S 4)
           int in = 0, outv = 0;
           if (p < m) { if ((b + p)->second > 0) ++in; else ++outv; }           // ray +axis
           if (p > 0) { if ((b + p - 1)->second < 0) ++in; else ++outv; }       // ray −axis
