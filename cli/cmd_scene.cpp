@@ -37,6 +37,8 @@ const char* kInspectHelp =
     "  --up y|z          file up axis (default y); --scale S: file units to metres (default 1)\n"
     "  --voxel M         SDF voxel (default 0.02); --budget-mb N: SDF build memory budget (1024)\n"
     "  --threads N       SDF build threads (default 2)\n"
+    "  --room-rule auto|yes|no  treat below the floor / outside its footprint as solid (auto: when\n"
+    "                    the scene has a floor)\n"
     "  --json            print JSON (triangles, objects, bounds_min, bounds_max, sdf, walkable_m2,\n"
     "                    seats, beds, ...)\n"
     "  --png FILE        top-view floor plan: walkable (green), furniture, seats (red), beds (blue)\n"
@@ -55,7 +57,7 @@ Vec3 colourOf(const std::string& c) {
 
 int inspectScene(const std::vector<std::string>& argv) {
   Args a(argv, {"json", "help", "parametric"},
-         {"room", "data", "png", "out", "up", "scale", "voxel", "budget-mb", "threads"}, "inspect scene");
+         {"room", "data", "png", "out", "up", "scale", "voxel", "budget-mb", "threads", "room-rule"}, "inspect scene");
   if (a.has("help")) { std::printf("%s", kInspectHelp); return 0; }
   const bool haveFile = !a.positional().empty();
   if (haveFile == a.has("room") || a.positional().size() > 1)
@@ -95,6 +97,12 @@ int inspectScene(const std::vector<std::string>& argv) {
   so.voxel = float(a.number("voxel", 0.02, 0.002, 1.0));
   so.maxBytes = std::size_t(a.number("budget-mb", 1024, 1, 1 << 20) * 1048576.0);
   so.threads = a.integer("threads", 2, 1, 64);
+  {
+    const std::string rr = a.get("room-rule", "auto");
+    if (rr == "yes") so.room = SdfOptions::Room::Yes;
+    else if (rr == "no") so.room = SdfOptions::Room::No;
+    else if (rr != "auto") throw Error("--room-rule: '" + rr + "' must be auto, yes or no");
+  }
   SceneSDF sdf = SceneSDF::build(scene, so);
   WalkableMap walk = WalkableMap::build(sdf);
   Vec3 lo, hi;
