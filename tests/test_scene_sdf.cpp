@@ -94,7 +94,8 @@ struct Stats { int n = 0, checkedSign = 0, signErrors = 0, skipped = 0; double m
 
 // truthSign(p) returns -1 inside, +1 outside, 0 = ambiguous (skipped).
 Stats compare(const Scene& s, const SceneSDF& sdf, int count, unsigned seed,
-              const std::function<int(const Eigen::Vector3d&)>& truthSign, float shrink = 0.8f) {
+              const std::function<int(const Eigen::Vector3d&)>& truthSign, float shrink = 0.8f,
+              const std::function<double(const Eigen::Vector3d&, double)>& adjust = nullptr) {
   Vec3 lo, hi;
   s.bounds(lo, hi);
   const Vec3 m = Vec3::Constant(0.1f * shrink);
@@ -109,6 +110,7 @@ Stats compare(const Scene& s, const SceneSDF& sdf, int count, unsigned seed,
     int sg = truthSign(pd);
     if (sg == 0) { ++st.skipped; continue; }
     double ud = bruteUnsigned(s, pd);
+    if (adjust) ud = adjust(pd, ud);
     double truth = sg * ud;
     double v = sdf.distance(p);
     double err = std::fabs(v - truth);
@@ -210,6 +212,9 @@ BOOST_AUTO_TEST_CASE(open_mesh_floor_and_open_box) {
     if (std::fabs(p.x()) > 1.5 - 1.5 * h || std::fabs(p.z()) > 1.5 - 1.5 * h) return 0;
     bool inBox = p.x() > blo.x() && p.x() < bhi.x() && p.y() < bhi.y() && p.z() > blo.z() && p.z() < bhi.z();
     return (p.y() < 0 || inBox) ? -1 : 1;
+  }, 0.8f, [](const Eigen::Vector3d& p, double d) {
+    // The floor's outline acts as the room's wall above the floor.
+    return p.y() >= 0 ? std::min(d, 1.5 - std::max(std::fabs(p.x()), std::fabs(p.z()))) : d;
   });
   report("floor + open box", st, sdf);
   // Outside the floor footprint counts as inside (outside the walls).
@@ -277,4 +282,53 @@ BOOST_AUTO_TEST_CASE(single_thread_path_is_bit_identical) {
   SceneSDF a = SceneSDF::build(s, one), b = SceneSDF::build(s, two);
   BOOST_REQUIRE(a.size() == b.size());
   BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+}
+
+BOOST_AUTO_TEST_CASE(drake_room_distances_and_room_rule) {
+  Scene s = loadScene(dataDir() + "/scenes/rooms/drake_furnished_living_room.glb");
+  SceneSDF sdf = SceneSDF::build(s);
+  BOOST_TEST(sdf.isRoom());
+  BOOST_TEST(std::fabs(sdf.floorY()) < 0.02f);
+  // |SDF| against brute-force unsigned distance at random points (sign has no mesh-only truth here).
+  Vec3 lo, hi;
+  s.bounds(lo, hi);
+  // Room semantics: the floor footprint's edge is a wall (windows and doors are openings in the
+  // mesh); distances above the floor are capped by the distance to the nearest outside column.
+  std::vector<Eigen::Vector2d> outsideCols, insideCols;  // insideCols: footprint columns next to the edge
+  for (int k = 0; k < sdf.nz(); ++k)
+    for (int i = 0; i < sdf.nx(); ++i) {
+      const Eigen::Vector2d c(sdf.origin().x() + (i + 0.5) * sdf.voxel(), sdf.origin().z() + (k + 0.5) * sdf.voxel());
+      auto f = [&](int a, int b) { return a < 0 || b < 0 || a >= sdf.nx() || b >= sdf.nz() || sdf.footprint()[size_t(a) + size_t(sdf.nx()) * size_t(b)]; };
+      if (!f(i, k)) outsideCols.push_back(c);
+      else if (!f(i - 1, k) || !f(i + 1, k) || !f(i, k - 1) || !f(i, k + 1)) insideCols.push_back(c);
+    }
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> U(0, 1);
+  double maxErr = 0;
+  for (int n = 0; n < 1500; ++n) {
+    Vec3 p;
+    for (int a = 0; a < 3; ++a) p[a] = lo[a] + U(rng) * (hi[a] - lo[a]);
+    double truth = bruteUnsigned(s, p.cast<double>());
+    if (p.y() >= sdf.floorY()) {
+      const int ci = int((p.x() - sdf.origin().x()) / sdf.voxel()), ck = int((p.z() - sdf.origin().z()) / sdf.voxel());
+      const bool in = sdf.footprint()[size_t(ci) + size_t(sdf.nx()) * size_t(ck)] != 0;
+      for (const auto& c : in ? outsideCols : insideCols)
+        truth = std::min(truth, std::max(0.0, (Eigen::Vector2d(p.x(), p.z()) - c).norm() - 0.5 * sdf.voxel()));
+    }
+    const double err = std::fabs(std::fabs(double(sdf.distance(p))) - truth);
+    if (err > sdf.voxel()) BOOST_TEST_MESSAGE("  at " << p.transpose() << " sdf " << sdf.distance(p) << " truth " << truth);
+    maxErr = std::max(maxErr, err);
+  }
+  BOOST_TEST_MESSAGE("drake: max | |sdf| - brute force | over 1500 points " << maxErr * 1000 << " mm, build "
+                                                                             << sdf.buildSeconds() << " s");
+  BOOST_TEST(maxErr <= sdf.voxel() + 1e-6);
+  // Room semantics: free in the middle of the room, solid below the floor, outside the walls and
+  // above the ceiling; solid inside the sofa seat, free above it.
+  BOOST_TEST(sdf.distance(Vec3(0, 1.0f, 0)) > 0.9f);
+  BOOST_TEST(sdf.distance(Vec3(0, -0.05f, 0)) < 0);
+  BOOST_TEST(sdf.distance(Vec3(0, 1.0f, 3.1f)) < 0);
+  BOOST_TEST(sdf.distance(Vec3(-3.08f, 1.0f, 0)) < 0);
+  BOOST_TEST(sdf.distance(Vec3(0, 3.3f, 0)) < 0);
+  BOOST_TEST(sdf.distance(Vec3(0, 0.3f, 2.4f)) < 0);
+  BOOST_TEST(sdf.distance(Vec3(0, 0.85f, 2.2f)) > 0.1f);
 }

@@ -396,6 +396,45 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
       if (k + 1 < nz) push(i, k + 1);
     }
     for (size_t c = 0; c < foot.size(); ++c) foot[c] = outside[c] ? 0 : 1;
+    // The footprint's edge is a wall even where the mesh has none (doorways, windows, open tops):
+    // above the floor, distances are capped by the horizontal distance to that edge, so the field
+    // stays continuous where the room rule flips the sign.
+    std::vector<float> edge(foot.size(), kInf);
+    {
+      const int L = std::max(nx, nz);
+      std::vector<float> f(static_cast<size_t>(L)), d(static_cast<size_t>(L)), z(static_cast<size_t>(L) + 1);
+      std::vector<int> arg(static_cast<size_t>(L)), v(static_cast<size_t>(L));
+      for (int cls2 = 0; cls2 < 2; ++cls2) {  // distance to the nearest column of the other class
+        std::vector<float> G(foot.size());
+        for (int k = 0; k < nz; ++k) {
+          for (int i = 0; i < nx; ++i) f[size_t(i)] = foot[size_t(i) + size_t(nx) * size_t(k)] != cls2 ? 0.0f : kInf;
+          detail::edt1d(f.data(), nx, d.data(), arg.data(), v.data(), z.data());
+          for (int i = 0; i < nx; ++i) G[size_t(i) + size_t(nx) * size_t(k)] = d[size_t(i)];
+        }
+        for (int i = 0; i < nx; ++i) {
+          for (int k = 0; k < nz; ++k) f[size_t(k)] = G[size_t(i) + size_t(nx) * size_t(k)];
+          detail::edt1d(f.data(), nz, d.data(), arg.data(), v.data(), z.data());
+          for (int k = 0; k < nz; ++k) {
+            const size_t c = size_t(i) + size_t(nx) * size_t(k);
+            if (foot[c] == cls2 && d[size_t(k)] < kInf) edge[c] = std::max(0.0f, std::sqrt(d[size_t(k)]) - 0.5f) * h;
+          }
+        }
+      }
+    }
+    detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
+      for (int k = kb; k < ke; ++k)
+        for (int j = 0; j < ny; ++j) {
+          if (g.c(1, j) < floorY) continue;
+          size_t id = g.idx(0, j, k);
+          for (int i = 0; i < nx; ++i, ++id) {
+            const float e = edge[size_t(i) + size_t(nx) * size_t(k)];
+            if (e < D[id]) {  // never a barrier voxel, and no mesh triangle is the closest
+              D[id] = std::max(e, 0.5f * h * 1.001f);
+              T[id] = -1;
+            }
+          }
+        }
+    });
   }
   // Voxel classes: 0 free, 1 barrier (within half a voxel of the surface), 2 rule-solid.
   Buf<unsigned char> cls(N);

@@ -9,8 +9,9 @@
 // Sign (negative = inside / solid), robust to open meshes, overlapping parts and single-sided walls:
 //  1. Room rule: if the scene has a floor (an upward-facing level within 0.15 m of the bottom that
 //     covers ≥ 50 % of a footprint of ≥ 2 m²), columns outside the floor's footprint (holes filled;
-//     "outside the walls") and voxels below the floor level are inside. A doorway therefore ends in
-//     a virtual wall where the floor ends (the sign flips there without a surface).
+//     "outside the walls") and voxels below the floor level are inside. The footprint's edge acts
+//     as a wall even where the mesh has none (doorways, windows, open tops): above the floor,
+//     distances are capped by the horizontal distance to that edge, so the field stays continuous.
 //  2. Voxels farther than half a voxel from the surface form 6-connected regions that cannot cross
 //     the surface. Each voxel casts 6 axis rays; a ray whose first hit is a back face votes inside, a
 //     front face outside, an escaping ray abstains; coincident crossings of opposite facing (faces
