@@ -88,6 +88,18 @@ std::vector<BodyParams> samplePoses(const Beta& beta) {
   return out;
 }
 
+/// The sample poses side by side, 0.9 m apart along +x, one static body each.
+GlbContent samplePoseContent(const BodyModel& model, const Beta& beta) {
+  GlbContent content;
+  const auto poses = samplePoses(beta);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    BodyParams p = poses[i];
+    p.t.x() += 0.9f * float(i);
+    content.bodies.push_back(makeGlbBody(model, beta, {p}, 30.0f, i == 0 ? "rest" : "pose" + std::to_string(i)));
+  }
+  return content;
+}
+
 int inspectBody(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
@@ -141,14 +153,7 @@ int inspectBody(const std::vector<std::string>& argv) {
   }
   j["build_s"] = buildS;
   if (a.has("out")) {
-    GlbContent content;
-    const auto poses = samplePoses(beta);
-    for (size_t i = 0; i < poses.size(); ++i) {
-      BodyParams p = poses[i];
-      p.t.x() += 0.9f * float(i);
-      content.bodies.push_back(makeGlbBody(model, beta, {p}, 30.0f, i == 0 ? "rest" : "pose" + std::to_string(i)));
-    }
-    writeGlb(a.get("out"), content);
+    writeGlb(a.get("out"), samplePoseContent(model, beta));
     j["out"] = a.get("out");
   }
   if (a.has("json")) {
@@ -244,12 +249,7 @@ int demo(const std::vector<std::string>& argv) {
   const Beta beta = parseBeta(a);
   const BodyModel model = buildMannequin();
   const auto poses = samplePoses(beta);
-  GlbContent content;
-  for (size_t i = 0; i < poses.size(); ++i) {
-    BodyParams p = poses[i];
-    p.t.x() += 0.9f * float(i);
-    content.bodies.push_back(makeGlbBody(model, beta, {p}, 30.0f, i == 0 ? "rest" : "pose" + std::to_string(i)));
-  }
+  GlbContent content = samplePoseContent(model, beta);
   // animated body: 1 s per pose, slerp between consecutive sample poses, 30 fps
   std::vector<BodyParams> anim;
   const int per = 30;

@@ -8,26 +8,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli_run.h"
+
 namespace {
-std::string cli() {
-  const char* e = std::getenv("LONGMOTION_CLI");
-  return e ? e : std::string(LM_BINARY_DIR) + "/longmotion";
-}
-struct Result {
-  int code;
-  std::string out, err;
-};
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-Result run(const std::string& args) {
-  const std::string o = std::string(LM_BINARY_DIR) + "/cli_bench_nn_out.txt", e = std::string(LM_BINARY_DIR) + "/cli_bench_nn_err.txt";
-  int rc = std::system(("'" + cli() + "' " + args + " > '" + o + "' 2> '" + e + "' < /dev/null").c_str());
-  return Result{WIFEXITED(rc) ? WEXITSTATUS(rc) : 128, slurp(o), slurp(e)};
-}
+using clirun::Result;
+Result run(const std::string& args) { return clirun::run(args, "cli_bench_nn"); }
 }  // namespace
 
 BOOST_AUTO_TEST_CASE(json_contract) {

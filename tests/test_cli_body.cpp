@@ -9,37 +9,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli_run.h"
 #include "npz_writer.h"
 
 namespace {
 
-std::string cli() {
-  const char* e = std::getenv("LONGMOTION_CLI");
-  return e ? e : std::string(LM_BINARY_DIR) + "/longmotion";
-}
-
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-Result run(const std::string& args) {
-  const std::string o = std::string(LM_BINARY_DIR) + "/cli_body_out.txt", e = std::string(LM_BINARY_DIR) + "/cli_body_err.txt";
-  const std::string cmd = "'" + cli() + "' " + args + " > '" + o + "' 2> '" + e + "' < /dev/null";
-  int rc = std::system(cmd.c_str());
-  Result r;
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-  r.out = slurp(o);
-  r.err = slurp(e);
-  return r;
-}
+using clirun::Result;
+using clirun::slurp;
+Result run(const std::string& args) { return clirun::run(args, "cli_body"); }
 
 std::string tmp(const std::string& name) { return std::string(LM_BINARY_DIR) + "/cli_body_" + name; }
 

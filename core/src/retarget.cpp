@@ -143,16 +143,6 @@ Mat3d alignPrimarySecondary(const Vec3d& a1, const Vec3d& b1, const Vec3d& a2, c
   return Eigen::AngleAxisd(ang, axis).toRotationMatrix() * R1;
 }
 
-// Wahba: rotation R minimising Σ |R a_k − b_k|² over unit directions.
-Mat3d wahba(const std::vector<Vec3d>& a, const std::vector<Vec3d>& b) {
-  Mat3d B = Mat3d::Zero();
-  for (size_t k = 0; k < a.size(); ++k) B += b[k].normalized() * a[k].normalized().transpose();
-  Eigen::JacobiSVD<Mat3d> svd(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat3d D = Mat3d::Identity();
-  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-  return svd.matrixU() * D * svd.matrixV().transpose();
-}
-
 Mapping buildMapping(const BvhClip& clip, const Spec& sp, const std::array<Vec3d, kTargets>& rest, const std::string& what) {
   Mapping m;
   for (const char* n : sp.spine) m.spineJoints.push_back(need(clip, n, what));
@@ -312,21 +302,23 @@ Motion retargetBvh(const BvhClip& clip, const BodyModel& model, const RetargetOp
   };
   const double legScale = legLen(rest) / std::max(1e-6, legLen(srcRest));
 
-  // --- rest alignment: our rest bone directions → the source's rest bone directions
+  // --- rest alignment: our rest bone direction → the source's rest bone direction (single-child
+  // joints; the pelvis and spine3 are solved from directions alone, below)
   const auto& children = boneChildren();
+  // our bone (j → its child) and the source's, when the source bone is not degenerate
+  auto boneDirs = [&](int j, const std::array<Vec3d, kTargets>& P, Vec3d& ours, Vec3d& theirs) {
+    const int c = children[j][0];
+    if (!map.pt[c].valid() || (P[c] - P[j]).norm() < 1e-3) return false;
+    ours = rest[c] - rest[j];
+    theirs = P[c] - P[j];
+    return true;
+  };
   std::array<Mat3d, 22> C;
   std::array<bool, 22> hasDir;
   for (int j = 0; j < 22; ++j) {
-    std::vector<Vec3d> a, b;
-    for (int c : children[j]) {
-      if (!map.pt[c].valid()) continue;
-      const Vec3d sd = srcRest[c] - srcRest[j];
-      if (sd.norm() < 1e-3) continue;
-      a.push_back(rest[c] - rest[j]);
-      b.push_back(sd);
-    }
-    hasDir[j] = !a.empty();
-    C[j] = a.size() >= 2 ? wahba(a, b) : a.size() == 1 ? minimalRotation(a[0], b[0]) : Mat3d::Identity();
+    Vec3d a, b;
+    hasDir[j] = boneDirs(j, srcRest, a, b);
+    C[j] = hasDir[j] ? minimalRotation(a, b) : Mat3d::Identity();
   }
 
   // --- per source frame: global rotations, then local 6D parameters
@@ -348,19 +340,10 @@ Motion retargetBvh(const BvhClip& clip, const BodyModel& model, const RetargetOp
         continue;
       }
       const int owner = map.pt[j].owner >= 0 ? map.pt[j].owner : 0;
-      Mat3d g0 = pose.rotation[owner] * C[j];
-      std::vector<Vec3d> a, b;
-      for (int c : children[j]) {
-        if (!map.pt[c].valid()) continue;
-        const Vec3d sd = P[c] - P[j];
-        if (sd.norm() < 1e-3) continue;
-        a.push_back(rest[c] - rest[j]);
-        b.push_back(sd);
-      }
-      if (a.size() >= 2)
-        G[j] = wahba(a, b);
-      else if (a.size() == 1 && hasDir[j])
-        G[j] = minimalRotation(g0 * a[0], b[0]) * g0;  // exact direction, twist from the source
+      const Mat3d g0 = pose.rotation[owner] * C[j];
+      Vec3d a, b;
+      if (hasDir[j] && boneDirs(j, P, a, b))
+        G[j] = minimalRotation(g0 * a, b) * g0;  // exact direction, twist from the source
       else
         G[j] = g0;
     }
