@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -217,12 +218,14 @@ int benchScene(const std::vector<std::string>& argv) {
   SdfOptions so;
   so.threads = a.integer("threads", 2, 1, 64);
   so.voxel = float(a.number("voxel", 0.02, 0.002, 1.0));
-  std::vector<double> sdfT, kdT, bothT;
+  std::vector<double> sdfT, kdT, bothT, sdfCpu;
   SceneSDF sdf;
   ContactIndex ci;
   for (int r = 0; r < repeat; ++r) {
     auto t0 = now();
+    const std::clock_t c0 = std::clock();
     sdf = SceneSDF::build(scene, so);
+    sdfCpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
     auto t1 = now();
     ci = ContactIndex::build(scene);
     auto t2 = now();
@@ -270,7 +273,8 @@ int benchScene(const std::vector<std::string>& argv) {
               {"loadavg_1min", load1},
               {"repeat", repeat},
               {"sdf", {{"voxel_m", so.voxel}, {"dims", json::array({sdf.nx(), sdf.ny(), sdf.nz()})},
-                       {"build_s_best", r4(best(sdfT))}, {"build_s_all", sdfT}, {"lookups_per_s", std::round(sdfLps)}}},
+                       {"build_s_best", r4(best(sdfT))}, {"build_s_all", sdfT},
+                       {"build_cpu_s_best", r4(best(sdfCpu))}, {"lookups_per_s", std::round(sdfLps)}}},
               {"contact", {{"samples", ci.samples()}, {"spacing_m", ci.spacing()}, {"build_s_best", r4(best(kdT))},
                            {"build_s_all", kdT}, {"nearest_per_s_near_surface", std::round(kdLps)},
                            {"nearest_per_s_random_in_box", std::round(kdFarLps)}}},
