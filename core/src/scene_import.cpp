@@ -10,19 +10,8 @@
 
 #include <Eigen/Geometry>
 
-// Same configuration as the tinygltf implementation unit (no stb, no default file system).
-#ifndef TINYGLTF_NO_STB_IMAGE
-#define TINYGLTF_NO_STB_IMAGE
-#endif
-#ifndef TINYGLTF_NO_STB_IMAGE_WRITE
-#define TINYGLTF_NO_STB_IMAGE_WRITE
-#endif
-#ifndef TINYGLTF_NO_EXTERNAL_IMAGE
-#define TINYGLTF_NO_EXTERNAL_IMAGE
-#endif
-#ifndef TINYGLTF_NO_FS
-#define TINYGLTF_NO_FS
-#endif
+// tinygltf's configuration macros come from CMake (PUBLIC on longmotion_core), so this unit sees
+// exactly the TinyGLTF class that core/src/tinygltf_impl.cpp compiles.
 #include <tiny_gltf.h>
 
 #include "longmotion/scene.h"
