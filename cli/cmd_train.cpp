@@ -64,10 +64,10 @@ int trainPosePrior(const std::vector<std::string>& argv) {
   }
   Args a(argv, {}, {"data", "epochs", "batch", "lr", "kl", "seed", "out", "log"}, "train pose-prior");
   const std::string data = a.get("data", defaultDataPath());
-  const int epochs = a.integer("epochs", 80, 1, 100000);
+  const int epochs = a.integer("epochs", 150, 1, 100000);
   const int batch = a.integer("batch", 256, 1, 65536);
   const float lr = float(a.number("lr", 1e-3, 1e-7, 1.0));
-  const float klWeight = float(a.number("kl", 5e-3, 0.0, 10.0));
+  const float klWeight = float(a.number("kl", 1e-3, 0.0, 10.0));
   const int seed = a.integer("seed", 1, 0, 1 << 30);
   const std::string out = a.get("out", modelsDefault() + "/pose_prior.safetensors");
   const std::string logDir = a.get("log", "out/train");
