@@ -154,3 +154,36 @@ BOOST_AUTO_TEST_CASE(crops_fixed_count_in_box_deterministic) {
   BOOST_TEST(cropPoints(ci, none, 3, ws, a) == 0);
   BOOST_TEST(a.cwiseAbs().maxCoeff() == 0.0f);
 }
+
+BOOST_AUTO_TEST_CASE(two_thread_tree_build_is_identical) {
+  // The root split is made first, its two subtrees built concurrently: same tree, same answers.
+  Scene s = loadScene(dataDir() + "/scenes/rooms/kenney_bedroom_6x4m.glb");
+  ContactOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  ContactIndex a = ContactIndex::build(s, one), b = ContactIndex::build(s, two);
+  BOOST_REQUIRE(a.samples() == b.samples());
+  BOOST_TEST((a.points() - b.points()).cwiseAbs().maxCoeff() == 0.0f);
+  Vec3 lo, hi;
+  s.bounds(lo, hi);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> U(0, 1);
+  std::vector<std::pair<std::uint32_t, float>> ra, rb;
+  int differ = 0, brute = 0;
+  for (int q = 0; q < 3000; ++q) {
+    Vec3 p;
+    for (int k = 0; k < 3; ++k) p[k] = lo[k] - 0.2f + U(rng) * (hi[k] - lo[k] + 0.4f);
+    const ContactHit ha = a.nearest(p), hb = b.nearest(p);
+    if (ha.sample != hb.sample || ha.distance != hb.distance) ++differ;
+    if (q % 100 == 0) {
+      float best = 1e30f;
+      for (int i = 0; i < b.samples(); ++i) best = std::min(best, (b.points().row(i).transpose() - p).squaredNorm());
+      if (std::fabs(hb.distance - std::sqrt(best)) > 1e-6f) ++brute;
+    }
+    a.radius(p, 0.05f, ra);
+    b.radius(p, 0.05f, rb);
+    if (ra != rb) ++differ;
+  }
+  BOOST_TEST(differ == 0);
+  BOOST_TEST(brute == 0);
+}

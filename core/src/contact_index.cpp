@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
 
 #include <nanoflann.hpp>
@@ -33,7 +35,60 @@ struct ContactIndex::Impl {
   std::vector<detail::PreparedTri> tris;
   Cloud cloud;
   std::unique_ptr<Tree> tree;
+  std::unique_ptr<Tree> helper;  // owns the nodes of the subtree built on the second thread
 };
+
+namespace {
+/// nanoflann 1.4's buildIndex() with the two subtrees below the root split built concurrently
+/// (the helper tree's pool owns the second subtree's nodes). The root split is the one
+/// divideTree() would make, so the tree is identical to Tree's own single-threaded build.
+void buildTree(ContactIndex::Impl& impl, int threads) {
+  using Node = Tree::Node;
+  using BBox = Tree::BoundingBox;
+  const nanoflann::KDTreeSingleIndexAdaptorParams params(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex);
+  impl.tree = std::make_unique<Tree>(3, impl.cloud, params);
+  Tree& T = *impl.tree;
+  T.m_size = impl.cloud.kdtree_get_point_count();
+  T.m_size_at_index_build = T.m_size;
+  T.init_vind();
+  if (T.m_size == 0) return;
+  T.computeBoundingBox(T.root_bbox);
+  const size_t n = T.m_size;
+#ifdef __EMSCRIPTEN__
+  threads = 1;
+#endif
+  if (threads <= 1 || n <= 2 * T.m_leaf_max_size) {
+    T.root_node = T.divideTree(T, 0, n, T.root_bbox);
+    return;
+  }
+  impl.helper = std::make_unique<Tree>(3, impl.cloud, params);
+  Tree& H = *impl.helper;
+  Node* node = T.pool.template allocate<Node>();
+  size_t idx = 0;
+  Tree::Dimension cutfeat = 0;
+  float cutval = 0;
+  T.middleSplit_(T, 0, n, idx, cutfeat, cutval, T.root_bbox);
+  node->node_type.sub.divfeat = cutfeat;
+  BBox lb(T.root_bbox), rb(T.root_bbox);
+  lb[cutfeat].high = cutval;
+  rb[cutfeat].low = cutval;
+  H.vAcc.resize(n);
+  std::copy(T.vAcc.begin() + std::ptrdiff_t(idx), T.vAcc.end(), H.vAcc.begin() + std::ptrdiff_t(idx));
+  detail::parallelFor(2, 2, [&](int b, int, int) {
+    if (b == 0) node->child1 = T.divideTree(T, 0, idx, lb);
+    else node->child2 = H.divideTree(H, idx, n, rb);
+  });
+  std::copy(H.vAcc.begin() + std::ptrdiff_t(idx), H.vAcc.end(), T.vAcc.begin() + std::ptrdiff_t(idx));
+  H.vAcc = {};
+  node->node_type.sub.divlow = lb[cutfeat].high;
+  node->node_type.sub.divhigh = rb[cutfeat].low;
+  for (int i = 0; i < 3; ++i) {
+    T.root_bbox[size_t(i)].low = std::min(lb[size_t(i)].low, rb[size_t(i)].low);
+    T.root_bbox[size_t(i)].high = std::max(lb[size_t(i)].high, rb[size_t(i)].high);
+  }
+  T.root_node = node;
+}
+}  // namespace
 
 ContactIndex ContactIndex::build(const Scene& scene, const ContactOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -75,7 +130,11 @@ ContactIndex ContactIndex::build(const Scene& scene, const ContactOptions& o) {
     }
   }
   impl->cloud.pts = &impl->points;
-  impl->tree = std::make_unique<Tree>(3, impl->cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  const auto t1 = std::chrono::steady_clock::now();
+  buildTree(*impl, o.threads);
+  if (std::getenv("LM_SDF_PROFILE"))
+    std::fprintf(stderr, "contact sample %.3f s  tree %.3f s (%zu samples)\n", std::chrono::duration<double>(t1 - t0).count(),
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), size_t(total));
   ContactIndex out;
   out.impl_ = impl;
   out.spacing_ = o.spacing;

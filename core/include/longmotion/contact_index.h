@@ -16,6 +16,7 @@ struct ContactOptions {
   float spacing = 0.01f;             ///< sample spacing (m): expected area per sample = spacing²
   std::uint64_t seed = 1;            ///< sampling seed (same scene + seed → same samples)
   std::size_t maxSamples = 8000000;  ///< budget; exceeding it is an lm::Error naming the scene
+  int threads = 2;                   ///< tree build workers (1 under emscripten); same tree for any value
 };
 
 struct ContactHit {
