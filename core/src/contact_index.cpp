@@ -39,54 +39,171 @@ struct ContactIndex::Impl {
 };
 
 namespace {
-/// nanoflann 1.4's buildIndex() with the two subtrees below the root split built concurrently
-/// (the helper tree's pool owns the second subtree's nodes). The root split is the one
-/// divideTree() would make, so the tree is identical to Tree's own single-threaded build.
+/// nanoflann 1.4's divideTree()/middleSplit_()/planeSplit() re-done on a contiguous copy of the
+/// points (x, y, z, sample id): the same comparisons and swaps, hence the same tree and the same
+/// vAcc permutation, without the indirect gathers through vAcc and without middleSplit_'s second
+/// min/max pass over the cut dimension.
+struct BuildPt {
+  float p[3];
+  uint32_t id;
+};
+using Node = Tree::Node;
+using BBox = Tree::BoundingBox;
+using Offset = Tree::Offset;
+
+void minMax(const BuildPt* A, Offset count, int d, float& lo, float& hi) {
+  lo = A[0].p[d];
+  hi = lo;
+  for (Offset i = 1; i < count; ++i) {
+    const float v = A[i].p[d];
+    if (v < lo) lo = v;
+    if (v > hi) hi = v;
+  }
+}
+
+void planeSplit(BuildPt* A, const Offset count, int cutfeat, float cutval, Offset& lim1, Offset& lim2) {
+  Offset left = 0, right = count - 1;
+  for (;;) {
+    while (left <= right && A[left].p[cutfeat] < cutval) ++left;
+    while (right && left <= right && A[right].p[cutfeat] >= cutval) --right;
+    if (left > right || !right) break;
+    std::swap(A[left], A[right]);
+    ++left;
+    --right;
+  }
+  lim1 = left;
+  right = count - 1;
+  for (;;) {
+    while (left <= right && A[left].p[cutfeat] <= cutval) ++left;
+    while (right && left <= right && A[right].p[cutfeat] > cutval) --right;
+    if (left > right || !right) break;
+    std::swap(A[left], A[right]);
+    ++left;
+    --right;
+  }
+  lim2 = left;
+}
+
+void middleSplit(BuildPt* A, Offset count, Offset& index, int& cutfeat, float& cutval, const BBox& bbox) {
+  const float EPS = 0.00001f;
+  float max_span = bbox[0].high - bbox[0].low;
+  for (int i = 1; i < 3; ++i) max_span = std::max(max_span, bbox[size_t(i)].high - bbox[size_t(i)].low);
+  float max_spread = -1, cutMin = 0, cutMax = 0;
+  cutfeat = 0;
+  for (int i = 0; i < 3; ++i) {
+    const float span = bbox[size_t(i)].high - bbox[size_t(i)].low;
+    if (span > (1 - EPS) * max_span) {
+      float mn, mx;
+      minMax(A, count, i, mn, mx);
+      const float spread = mx - mn;
+      if (spread > max_spread) {
+        cutfeat = i;
+        max_spread = spread;
+        cutMin = mn;
+        cutMax = mx;
+      }
+    }
+  }
+  const float split_val = (bbox[size_t(cutfeat)].low + bbox[size_t(cutfeat)].high) / 2;
+  if (split_val < cutMin) cutval = cutMin;
+  else if (split_val > cutMax) cutval = cutMax;
+  else cutval = split_val;
+  Offset lim1, lim2;
+  planeSplit(A, count, cutfeat, cutval, lim1, lim2);
+  if (lim1 > count / 2) index = lim1;
+  else if (lim2 < count / 2) index = lim2;
+  else index = count / 2;
+}
+
+Node* divideTree(Tree& pool, BuildPt* A, Offset leafMax, const Offset left, const Offset right, BBox& bbox);
+
+/// Internal node over [left, right) once split at left + idx: children (the second one built by
+/// `second` when given), then the node's cut values and bbox as divideTree sets them.
+template <class Second>
+Node* splitNode(Tree& pool, BuildPt* A, Offset left, Offset right, BBox& bbox, Second&& second) {
+  Node* node = pool.pool.template allocate<Node>();
+  Offset idx;
+  int cutfeat;
+  float cutval;
+  middleSplit(A + left, right - left, idx, cutfeat, cutval, bbox);
+  node->node_type.sub.divfeat = cutfeat;
+  BBox lb(bbox), rb(bbox);
+  lb[size_t(cutfeat)].high = cutval;
+  rb[size_t(cutfeat)].low = cutval;
+  second(node, left, left + idx, lb, left + idx, right, rb);
+  node->node_type.sub.divlow = lb[size_t(cutfeat)].high;
+  node->node_type.sub.divhigh = rb[size_t(cutfeat)].low;
+  for (size_t i = 0; i < 3; ++i) {
+    bbox[i].low = std::min(lb[i].low, rb[i].low);
+    bbox[i].high = std::max(lb[i].high, rb[i].high);
+  }
+  return node;
+}
+
+Node* divideTree(Tree& pool, BuildPt* A, Offset leafMax, const Offset left, const Offset right, BBox& bbox) {
+  if (right - left <= leafMax) {
+    Node* node = pool.pool.template allocate<Node>();
+    node->child1 = node->child2 = nullptr;
+    node->node_type.lr.left = left;
+    node->node_type.lr.right = right;
+    for (size_t i = 0; i < 3; ++i) bbox[i].low = bbox[i].high = A[left].p[i];
+    for (Offset k = left + 1; k < right; ++k)
+      for (size_t i = 0; i < 3; ++i) {
+        if (bbox[i].low > A[k].p[i]) bbox[i].low = A[k].p[i];
+        if (bbox[i].high < A[k].p[i]) bbox[i].high = A[k].p[i];
+      }
+    return node;
+  }
+  return splitNode(pool, A, left, right, bbox,
+                   [&](Node* node, Offset l0, Offset r0, BBox& lb, Offset l1, Offset r1, BBox& rb) {
+                     node->child1 = divideTree(pool, A, leafMax, l0, r0, lb);
+                     node->child2 = divideTree(pool, A, leafMax, l1, r1, rb);
+                   });
+}
+
+/// Tree::buildIndex() equivalent; below the root split the two subtrees are built concurrently
+/// (the helper tree's pool owns the second subtree's nodes).
 void buildTree(ContactIndex::Impl& impl, int threads) {
-  using Node = Tree::Node;
-  using BBox = Tree::BoundingBox;
   const nanoflann::KDTreeSingleIndexAdaptorParams params(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex);
   impl.tree = std::make_unique<Tree>(3, impl.cloud, params);
   Tree& T = *impl.tree;
-  T.m_size = impl.cloud.kdtree_get_point_count();
-  T.m_size_at_index_build = T.m_size;
-  T.init_vind();
-  if (T.m_size == 0) return;
-  T.computeBoundingBox(T.root_bbox);
-  const size_t n = T.m_size;
+  const Offset n = impl.cloud.kdtree_get_point_count();
+  T.m_size = n;
+  T.m_size_at_index_build = n;
+  T.vAcc.resize(n);
+  if (n == 0) return;
+  std::vector<BuildPt> A(n);
+  const float* P = impl.points.data();
+  BBox& bb = T.root_bbox;
+  for (size_t d = 0; d < 3; ++d) bb[d].low = bb[d].high = P[d];
+  for (Offset i = 0; i < n; ++i) {
+    BuildPt& q = A[i];
+    for (size_t d = 0; d < 3; ++d) {
+      const float v = P[3 * i + d];
+      q.p[d] = v;
+      if (v < bb[d].low) bb[d].low = v;
+      if (v > bb[d].high) bb[d].high = v;
+    }
+    q.id = uint32_t(i);
+  }
+  const Offset leafMax = T.m_leaf_max_size;
 #ifdef __EMSCRIPTEN__
   threads = 1;
 #endif
-  if (threads <= 1 || n <= 2 * T.m_leaf_max_size) {
-    T.root_node = T.divideTree(T, 0, n, T.root_bbox);
-    return;
+  if (threads <= 1 || n <= 2 * leafMax) {
+    T.root_node = divideTree(T, A.data(), leafMax, 0, n, bb);
+  } else {
+    impl.helper = std::make_unique<Tree>(3, impl.cloud, params);
+    Tree& H = *impl.helper;
+    T.root_node = splitNode(T, A.data(), 0, n, bb,
+                            [&](Node* node, Offset l0, Offset r0, BBox& lb, Offset l1, Offset r1, BBox& rb) {
+                              detail::parallelFor(2, 2, [&](int b, int, int) {
+                                if (b == 0) node->child1 = divideTree(T, A.data(), leafMax, l0, r0, lb);
+                                else node->child2 = divideTree(H, A.data(), leafMax, l1, r1, rb);
+                              });
+                            });
   }
-  impl.helper = std::make_unique<Tree>(3, impl.cloud, params);
-  Tree& H = *impl.helper;
-  Node* node = T.pool.template allocate<Node>();
-  size_t idx = 0;
-  Tree::Dimension cutfeat = 0;
-  float cutval = 0;
-  T.middleSplit_(T, 0, n, idx, cutfeat, cutval, T.root_bbox);
-  node->node_type.sub.divfeat = cutfeat;
-  BBox lb(T.root_bbox), rb(T.root_bbox);
-  lb[cutfeat].high = cutval;
-  rb[cutfeat].low = cutval;
-  H.vAcc.resize(n);
-  std::copy(T.vAcc.begin() + std::ptrdiff_t(idx), T.vAcc.end(), H.vAcc.begin() + std::ptrdiff_t(idx));
-  detail::parallelFor(2, 2, [&](int b, int, int) {
-    if (b == 0) node->child1 = T.divideTree(T, 0, idx, lb);
-    else node->child2 = H.divideTree(H, idx, n, rb);
-  });
-  std::copy(H.vAcc.begin() + std::ptrdiff_t(idx), H.vAcc.end(), T.vAcc.begin() + std::ptrdiff_t(idx));
-  H.vAcc = {};
-  node->node_type.sub.divlow = lb[cutfeat].high;
-  node->node_type.sub.divhigh = rb[cutfeat].low;
-  for (int i = 0; i < 3; ++i) {
-    T.root_bbox[size_t(i)].low = std::min(lb[size_t(i)].low, rb[size_t(i)].low);
-    T.root_bbox[size_t(i)].high = std::max(lb[size_t(i)].high, rb[size_t(i)].high);
-  }
-  T.root_node = node;
+  for (Offset i = 0; i < n; ++i) T.vAcc[i] = A[i].id;
 }
 }  // namespace
 
