@@ -19,6 +19,8 @@ int benchScene(const std::vector<std::string>& args);
 int benchNn(const std::vector<std::string>& args);
 // train subjects
 int trainPosePrior(const std::vector<std::string>& args);
+// dataset subjects
+int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
 int demo(const std::vector<std::string>& args);
 }  // namespace lm::cli
@@ -67,9 +69,17 @@ const std::vector<Entry>& trainTable() {
   return t;
 }
 
+const std::vector<Entry>& datasetTable() {
+  static const std::vector<Entry> t = {
+      {"build", lm::cli::datasetBuild, "segments, sub-goal samples and fitted scene pairings from the mocap folder"},
+  };
+  return t;
+}
+
 int inspect(const std::vector<std::string>& a) { return dispatch("inspect", inspectTable(), a); }
 int train(const std::vector<std::string>& a) { return dispatch("train", trainTable(), a); }
 int bench(const std::vector<std::string>& a) { return dispatch("bench", benchTable(), a); }
+int dataset(const std::vector<std::string>& a) { return dispatch("dataset", datasetTable(), a); }
 
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
@@ -77,6 +87,7 @@ const std::vector<Entry>& commands() {
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
+      {"dataset", dataset, "build training datasets (segments, sub-goals, fitted scenes) from motion capture"},
   };
   return t;
 }
