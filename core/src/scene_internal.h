@@ -123,4 +123,39 @@ inline void edt1d(const float* f, int n, float* d, int* arg, int* v, float* z) {
   }
 }
 
+/// edt1d's lower envelope without the distances: out[q · stride] = pay[argmin] (the payload of
+/// the minimizing input; `none` when there is no seed). Same envelope, same argmin as edt1d.
+/// fq: f[q] + q² (INF = no seed); exact in float for integer f below 2^24 − n², where it gives
+/// the same parabola intersections as edt1d.
+template <class Payload>
+inline void edt1dPayload(const float* fq, int n, const Payload* pay, Payload none, Payload* out, size_t stride, int* v,
+                         float* z) {
+  const float INF = std::numeric_limits<float>::infinity();
+  int k = -1;
+  for (int q = 0; q < n; ++q) {
+    if (!(fq[q] < INF)) continue;
+    if (k < 0) { k = 0; v[0] = q; z[0] = -INF; z[1] = INF; continue; }
+    float s;
+    const float gq = fq[q];
+    while (true) {
+      const int p = v[k];
+      s = (gq - fq[p]) / (2.0f * float(q - p));
+      if (s <= z[k]) --k; else break;
+    }
+    ++k;
+    v[k] = q;
+    z[k] = s;
+    z[k + 1] = INF;
+  }
+  if (k < 0) {
+    for (int q = 0; q < n; ++q) out[size_t(q) * stride] = none;
+    return;
+  }
+  int j = 0;
+  for (int q = 0; q < n; ++q) {
+    while (z[j + 1] < float(q)) ++j;
+    out[size_t(q) * stride] = pay[v[j]];
+  }
+}
+
 }  // namespace lm::detail

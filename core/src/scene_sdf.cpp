@@ -269,8 +269,8 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
       const int o1 = axis == 1 ? 2 : 1;  // the outer non-x axis
       const size_t stride = axis == 1 ? size_t(nx) : size_t(nx) * size_t(ny);
       detail::parallelFor(g.n[o1], threads, [&](int b, int e, int) {
-        std::vector<float> f(static_cast<size_t>(n)), d(static_cast<size_t>(n)), z(static_cast<size_t>(n) + 1);
-        std::vector<int> arg(static_cast<size_t>(n)), v(static_cast<size_t>(n));
+        std::vector<float> f(static_cast<size_t>(n)), z(static_cast<size_t>(n) + 1);
+        std::vector<int> v(static_cast<size_t>(n));
         std::vector<uint32_t> sv(static_cast<size_t>(n));
         for (int q = b; q < e; ++q) {
           for (int i = 0; i < nx; ++i) {
@@ -280,15 +280,13 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
               const uint32_t c = P[base + stride * size_t(t)];
               sv[size_t(t)] = c;
               if (c == kNoSeed) { f[size_t(t)] = kInf; continue; }
-              const float dx = float(i - int(c & 2047u));
-              if (axis == 1) f[size_t(t)] = dx * dx;
-              else { const float dy = float(q - int((c >> 11) & 1023u)); f[size_t(t)] = dx * dx + dy * dy; }
+              const float dx = float(i - int(c & 2047u)), ft = float(t) * float(t);
+              if (axis == 1) f[size_t(t)] = dx * dx + ft;
+              else { const float dy = float(q - int((c >> 11) & 1023u)); f[size_t(t)] = (dx * dx + dy * dy) + ft; }
               any = true;
             }
             if (!any) continue;
-            detail::edt1d(f.data(), n, d.data(), arg.data(), v.data(), z.data());
-            for (int t = 0; t < n; ++t)
-              P[base + stride * size_t(t)] = arg[size_t(t)] < 0 ? kNoSeed : sv[size_t(arg[size_t(t)])];
+            detail::edt1dPayload(f.data(), n, sv.data(), kNoSeed, P + base, stride, v.data(), z.data());
           }
         }
       });
