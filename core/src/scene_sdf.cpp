@@ -584,16 +584,26 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
         }
         const int m = int(e - b);
         if (m == 0) continue;  // every ray of this line escapes: no votes
-        int p = 0;  // crossings with depth < position
-        for (int t = 0; t < na_; ++t) {
-          const size_t id = base + stride * size_t(t);
-          const float pos = g.c(axis, t);
-          while (p < m && (b + p)->first < pos) ++p;
-          if (cls[id] != 0) continue;  // free voxels only (cls is 1 byte, S 4)
+        // Voxel t sees the p crossings with depth < its position below it; p only grows with t,
+        // so the line splits into runs of constant p (constant votes).
+        int t = 0;
+        for (int p = 0; p <= m && t < na_; ++p) {
+          int tEnd = na_;  // first voxel with crossing p below it
+          if (p < m) {
+            const float dep = (b + p)->first;
+            const float x = (dep - g.o[axis]) / h - 0.5f;  // estimate, then exact by g.c()
+            tEnd = !(x > float(t)) ? t : x >= float(na_) ? na_ : int(x);
+            while (tEnd > t && dep < g.c(axis, tEnd - 1)) --tEnd;
+            while (tEnd < na_ && !(dep < g.c(axis, tEnd))) ++tEnd;
+          }
           int in = 0, outv = 0;
           if (p < m) { if ((b + p)->second > 0) ++in; else ++outv; }           // ray +axis
           if (p > 0) { if ((b + p - 1)->second < 0) ++in; else ++outv; }       // ray −axis
-          votes[id] = static_cast<unsigned char>(votes[id] + in + (outv << 4));
+          const unsigned char inc = static_cast<unsigned char>(in + (outv << 4));
+          for (; t < tEnd; ++t) {
+            const size_t id = base + stride * size_t(t);
+            if (cls[id] == 0) votes[id] = static_cast<unsigned char>(votes[id] + inc);  // free voxels only
+          }
         }
       }
     });
