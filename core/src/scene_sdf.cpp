@@ -168,6 +168,11 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
   out.origin_ = g.o;
   for (int a = 0; a < 3; ++a) out.dims_[a] = g.n[a];
 
+  // Voxel-centre coordinates (the values g.c() gives; hoisted out of the inner loops).
+  std::vector<float> cxs(static_cast<size_t>(nx));
+  for (int i = 0; i < nx; ++i) cxs[size_t(i)] = g.c(0, i);
+  const float* cx = cxs.data();
+
   // ---------------------------------------------------------------- 1. exact narrow band
   Buf<float> D(N);  // squared, then distance
   Buf<int> T(N);    // closest triangle
@@ -226,7 +231,7 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
           if (ia > ib) continue;
           size_t id = g.idx(ia, j, k);
           for (int i = ia; i <= ib; ++i, ++id) {
-            const float d2 = t.dist2(g.c(0, i), py, pz);
+            const float d2 = t.dist2(cx[i], py, pz);
             if (d2 < D[id] && d2 <= band2) { D[id] = d2; T[id] = f; }
           }
         }
@@ -299,19 +304,26 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
   tick("edt");
   // Distances: band values are exact within `band`; elsewhere use the nearest seed's triangle.
   detail::parallelFor(nz, threads, [&](int kb, int ke, int) {
-    for (int k = kb; k < ke; ++k)
+    float* const Dp = D.p;
+    const int* const Tp = T.p;
+    const detail::PreparedTri* const tp = tris.data();
+    const size_t sy = size_t(nx), sz = size_t(nx) * size_t(ny);
+    for (int k = kb; k < ke; ++k) {
+      const float pz = g.c(2, k);
       for (int j = 0; j < ny; ++j) {
+        const float py = g.c(1, j);
         size_t id = g.idx(0, j, k);
         for (int i = 0; i < nx; ++i, ++id) {
-          if (D[id] < kInf) { D[id] = std::sqrt(D[id]); continue; }
+          if (Dp[id] < kInf) { Dp[id] = std::sqrt(Dp[id]); continue; }
           const uint32_t c = P[id];
           if (c == kNoSeed) continue;
-          const int f = T[g.idx(int(c & 2047u), int((c >> 11) & 1023u), int(c >> 21))];
+          const int f = Tp[size_t(c & 2047u) + sy * size_t((c >> 11) & 1023u) + sz * size_t(c >> 21)];
           if (f < 0) continue;
-          D[id] = std::sqrt(tris[size_t(f)].dist2(g.c(0, i), g.c(1, j), g.c(2, k)));
+          Dp[id] = std::sqrt(tp[size_t(f)].dist2(cx[i], py, pz));
           // T stays −1 here: only band voxels (seeds among them) need their closest triangle.
         }
       }
+    }
   });
   tick("farfield");
 
