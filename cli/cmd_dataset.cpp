@@ -35,7 +35,9 @@ int datasetBuild(const std::vector<std::string>& argv) {
         "  Split by subject (train / validation / test, see mocap_corpus.h). Also writes FILE.stats.json:\n"
         "  counts and hours per split and class, and the pairing fit (gluteus-seat distance, penetration).\n"
         "  --pairings N  scene pairings per clip and mirror (1..16, default 2)   --seed S  (default 1)\n"
-        "  --only F,...  only these manifest files (e.g. mb_friendly/75_18.bvh)  --json  print the stats\n");
+        "  --only F,...  only these manifest files (e.g. mb_friendly/75_18.bvh)  --json  print the stats\n"
+        "  --no-mirror   skip the mirror images   --threads N  worker threads (default 2; same bytes)\n"
+        "  --pose-prior FILE  pose prior weights (default models/pose_prior.safetensors)\n");
     return 0;
   }
   Args a(argv, {"json", "no-mirror"}, {"data", "out", "pairings", "seed", "points", "only", "threads", "pose-prior"},

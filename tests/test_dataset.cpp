@@ -38,6 +38,7 @@ DatasetOptions small(std::uint64_t seed) {
   o.pairings = 2;
   o.points = 64;
   o.seed = seed;
+  o.mirror = false;
   o.onlyFiles = {"mb_friendly/75_18.bvh", "daz_friendly/05_01.bvh"};
   return o;
 }
@@ -121,7 +122,7 @@ BOOST_AUTO_TEST_CASE(build_is_deterministic_and_canonical) {
   const DatasetResult a = buildDataset(small(5)), b = buildDataset(small(5));
   BOOST_TEST(a.bytes == b.bytes);
   BOOST_TEST(a.segments > 10);
-  BOOST_TEST(a.recipes == 2 * 2 * 2);
+  BOOST_TEST(a.recipes == 2 * 2);  // clips × pairings (no mirror here)
   DatasetOptions single = small(5);
   single.threads = 1;
   BOOST_TEST(buildDataset(single).bytes == a.bytes);  // thread count does not change the bytes

@@ -52,6 +52,20 @@ struct VariantOut {
 
 void appendVec(std::vector<float>& out, const float* p, int n) { out.insert(out.end(), p, p + n); }
 
+/// Drops leading / trailing frames whose lowest joint is more than 0.15 m below the floor
+/// (retargeting glitches at a clip's ends, e.g. a first frame far under the floor).
+void trimBelowFloor(const BodyModel& model, Motion& m) {
+  BodyWorkspace ws = makeWorkspace(model);
+  auto bad = [&](int f) {
+    bodyForward(model, m.frames[f], ws, ForwardOptions{false});
+    return ws.joints.col(1).minCoeff() < -0.15f;
+  };
+  int a = 0, b = m.numFrames();
+  while (a < b && bad(a)) ++a;
+  while (b > a && bad(b - 1)) --b;
+  m.frames = std::vector<BodyParams>(m.frames.begin() + a, m.frames.begin() + b);
+}
+
 VariantOut buildVariant(const BodyModel& model, const PosePrior& prior, const MocapClipInfo& info, const Motion& motion,
                         int clipIndex, int mirrored, const DatasetOptions& o) {
   VariantOut v;
@@ -60,7 +74,11 @@ VariantOut buildVariant(const BodyModel& model, const PosePrior& prior, const Mo
   const int n = motion.numFrames();
   v.frames = n;
   const std::string what = info.file + (mirrored ? " (mirrored)" : "");
-  const MotionTrack track = analyzeMotion(model, motion, what);
+  MotionTrack track = analyzeMotion(model, motion, what);
+  // Walk, turn and jump clips do not sit: a held crouch there is not a seated body.
+  if (info.category == "walk" || info.category == "turn" || info.category == "jump")
+    for (BodyState& s : track.state)
+      if (s == BodyState::Seated) s = BodyState::Standing;
   v.windows = segmentWindows(track, info.category, o.segmentStride);
   for (int c = 0; c < kSegmentClasses; ++c) v.classFrames[c].assign(n, 0);
   std::vector<char> walk(n, 0);
@@ -190,6 +208,7 @@ DatasetResult buildDataset(const DatasetOptions& o, void (*progress)(int, int, c
         const BvhClip clip = loadBvh(clips[c].path);
         RetargetOptions ro;
         Motion m = retargetBvh(clip, model, ro, nullptr, clips[c].file);
+        trimBelowFloor(model, m);
         for (int mi = 0; mi < nv; ++mi) {
           Motion mm = mi ? mirrorMotion(m) : m;
           out[c].push_back(buildVariant(model, prior, clips[c], mm, c, mi, o));

@@ -67,6 +67,7 @@ MotionTrack analyzeMotion(const BodyModel& model, const Motion& motion, const st
   tr.rightSoleY.resize(n);
   tr.trunkTiltDeg.resize(n);
   tr.thighTiltDeg.resize(n);
+  tr.kneeMinY.resize(n);
   tr.state.assign(n, BodyState::Standing);
   BodyWorkspace ws = makeWorkspace(model);
   for (int f = 0; f < n; ++f) {
@@ -86,6 +87,7 @@ MotionTrack analyzeMotion(const BodyModel& model, const Motion& motion, const st
       tilt += std::asin(std::clamp(std::abs(th.normalized().y()), 0.f, 1.f)) * kDeg;
     }
     tr.thighTiltDeg[f] = tilt / 2;
+    tr.kneeMinY[f] = std::min(J(4).y(), J(5).y());
   }
   std::vector<float> py(n);
   for (int f = 0; f < n; ++f) py[f] = tr.pelvis[f].y();
@@ -98,7 +100,7 @@ MotionTrack analyzeMotion(const BodyModel& model, const Motion& motion, const st
     float y = py[f];
     BodyState s = BodyState::Standing;
     if (y < 0.35f && tr.trunkTiltDeg[f] > 60.f) s = BodyState::Lying;
-    else if (y < 0.45f * hs) s = BodyState::Floor;
+    else if (y < 0.45f * hs && (tr.kneeMinY[f] < 0.15f || tr.gluteusMinY[f] < 0.15f)) s = BodyState::Floor;
     else if (y < 0.82f * hs && tr.thighTiltDeg[f] < 45.f && tr.gluteusMinY[f] > 0.2f && speed < 0.35f)
       s = BodyState::Seated;
     raw[f] = s;
@@ -134,10 +136,10 @@ std::vector<SegmentWindow> segmentWindows(const MotionTrack& track, const std::s
     Vec3 d = track.pelvis[e] - track.pelvis[s];
     w.distance = std::hypot(d.x(), d.z());
     BodyState a = track.state[s], b = track.state[e];
-    bool low = [&] { return b == BodyState::Lying || b == BodyState::Floor; }();
+
     if (a != b && a == BodyState::Standing && b == BodyState::Seated) w.cls = SegmentClass::SitDown;
     else if (a != b && a == BodyState::Seated && b == BodyState::Standing) w.cls = SegmentClass::StandUp;
-    else if (a != b && a != BodyState::Lying && a != BodyState::Floor && low) w.cls = SegmentClass::LieDown;
+    else if (a != b && b == BodyState::Lying) w.cls = SegmentClass::LieDown;
     else if (a != b && (a == BodyState::Lying || a == BodyState::Floor) && b == BodyState::Standing)
       w.cls = SegmentClass::GetUp;
     else {
@@ -148,9 +150,14 @@ std::vector<SegmentWindow> segmentWindows(const MotionTrack& track, const std::s
         c = turn > 45.f ? SegmentClass::Turn : SegmentClass::Walk;
       else if (category == "turn") c = SegmentClass::Turn;
       else if (category == "jump") c = SegmentClass::Jump;
-      // Locomotion windows of sit / get_up clips must be upright throughout.
+      // Locomotion windows of sit / get_up clips must be upright at both ends, and walk / turn
+      // windows upright throughout (pelvis ≥ 0.85 · standing height; else it is the start of a
+      // sit-down or a squat, labelled Other).
       if ((category == "sit" || category == "get_up") && (a != BodyState::Standing || b != BodyState::Standing))
         c = SegmentClass::Other;
+      if (c == SegmentClass::Walk || c == SegmentClass::Turn)
+        for (int f = s; f <= e; ++f)
+          if (track.pelvis[f].y() < 0.85f * track.standingPelvisY) { c = SegmentClass::Other; break; }
       w.cls = c;
     }
     out.push_back(w);

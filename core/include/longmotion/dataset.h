@@ -48,13 +48,15 @@ struct MotionTrack {
   std::vector<float> leftSoleY, rightSoleY;  ///< lowest sole vertex per foot
   std::vector<float> trunkTiltDeg;     ///< angle of pelvis → neck from vertical
   std::vector<float> thighTiltDeg;     ///< mean angle of hip → knee from horizontal (0 = level)
+  std::vector<float> kneeMinY;         ///< lower knee joint height
   std::vector<BodyState> state;        ///< after smoothing (runs shorter than 0.3 s absorbed)
   float standingPelvisY = 0;           ///< 90th percentile of pelvis height
 };
 
 /// Poses every frame (vertices included) and derives the per-frame state:
 ///   Lying   pelvis < 0.35 m and trunk tilted > 60°;
-///   Floor   pelvis < 0.45 · standing height (kneeling, sitting on the ground), not lying;
+///   Floor   pelvis < 0.45 · standing height and a knee joint or the gluteus < 0.15 m (kneeling,
+///           sitting on the ground), not lying;
 ///   Seated  pelvis < 0.82 · standing height, thighs within 45° of level, gluteus > 0.2 m above
 ///           the floor, pelvis speed < 0.35 m/s;
 ///   Standing otherwise. Throws lm::Error naming `what` for an empty motion.
@@ -67,11 +69,12 @@ struct SegmentWindow {
 };
 
 /// Windows every `stride` frames. A window whose start and end states differ is a transition
-/// (Standing → Seated: SitDown, Seated → Standing: StandUp, → Lying: LieDown, Lying/Floor →
+/// (Standing → Seated: SitDown, Seated → Standing: StandUp, any → Lying: LieDown, Lying/Floor →
 /// Standing: GetUp) and is kept whatever its distance; other windows are kept if the start–end
 /// pelvis distance is ≥ minDistance, labelled by `category` (walk, turn, jump; sit / get_up /
 /// other clips' locomotion windows become walk or turn by heading change; anything else Other),
-/// with walk → turn when the heading changes by more than 45°.
+/// with walk → turn when the heading changes by more than 45°, and walk / turn → Other when the
+/// pelvis drops below 0.85 · standing height inside the window.
 std::vector<SegmentWindow> segmentWindows(const MotionTrack& track, const std::string& category, int stride = 10,
                                           float minDistance = 0.5f);
 
