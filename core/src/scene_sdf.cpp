@@ -528,8 +528,13 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
     const int ua = axis == 0 ? 1 : 0, va = axis == 2 ? 1 : 2;  // line coordinates
     const int nu = g.n[ua], nv = g.n[va], nl = nu * nv;
     struct Hit { int line; float depth; float facing; };
-    std::vector<Hit> hits;
-    for (int f = 0; f < F; ++f) {
+    // Hits per worker over contiguous triangle chunks, concatenated in worker order: the same
+    // sequence as one pass over all triangles.
+    const int hw = std::max(1, std::min(threads, F));
+    std::vector<std::vector<Hit>> parts(static_cast<size_t>(hw));
+    detail::parallelFor(F, hw, [&](int fb, int fe, int w) {
+    std::vector<Hit>& hits = parts[size_t(w)];
+    for (int f = fb; f < fe; ++f) {
       const float na = normal[size_t(f)][axis];
       if (std::fabs(na) <= 1e-12f) continue;
       const auto& t = tris[size_t(f)];
@@ -553,6 +558,10 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
           hits.push_back({ui + nu * vi, depth, na});
         }
     }
+    });
+    std::vector<Hit> hits = std::move(parts[0]);
+    for (int w = 1; w < hw; ++w) hits.insert(hits.end(), parts[size_t(w)].begin(), parts[size_t(w)].end());
+    parts.clear();
     // Bucket by line.
     std::vector<int> start(size_t(nl) + 1, 0);
     for (auto& x : hits) start[size_t(x.line) + 1]++;
@@ -623,9 +632,24 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
 
   tick("votes");
   // ---------------------------------------------------------------- 6. labels
-  std::vector<long long> cin(static_cast<size_t>(ncomp), 0), cout_(static_cast<size_t>(ncomp), 0);
-  for (size_t id = 0; id < N; ++id)
-    if (S[id] >= 0) { cin[size_t(S[id])] += votes[id] & 15; cout_[size_t(S[id])] += votes[id] >> 4; }
+  // Vote totals per region: per worker over z slabs, then summed (integers: order-independent).
+  const int vw = std::max(1, std::min(threads, nz));
+  // (sized here: under emscripten parallelFor runs worker 0 only)
+  std::vector<std::vector<long long>> cinW(static_cast<size_t>(vw), std::vector<long long>(size_t(ncomp), 0)),
+      coutW(static_cast<size_t>(vw), std::vector<long long>(size_t(ncomp), 0));
+  detail::parallelFor(nz, vw, [&](int kb, int ke, int w) {
+    std::vector<long long>& ci = cinW[size_t(w)];
+    std::vector<long long>& co = coutW[size_t(w)];
+    const int* const Sp = S.p;
+    const unsigned char* const vp = votes.p;
+    const size_t a = size_t(kb) * size_t(nx) * size_t(ny), b = size_t(ke) * size_t(nx) * size_t(ny);
+    for (size_t id = a; id < b; ++id)
+      if (Sp[id] >= 0) { ci[size_t(Sp[id])] += vp[id] & 15; co[size_t(Sp[id])] += vp[id] >> 4; }
+  });
+  std::vector<long long>& cin = cinW[0];
+  std::vector<long long>& cout_ = coutW[0];
+  for (int w = 1; w < vw; ++w)
+    for (int c = 0; c < ncomp; ++c) { cin[size_t(c)] += cinW[size_t(w)][size_t(c)]; cout_[size_t(c)] += coutW[size_t(w)][size_t(c)]; }
   std::vector<char> compInside(static_cast<size_t>(ncomp), 0);
   for (int c = 0; c < ncomp; ++c) {
     compInside[size_t(c)] = cin[size_t(c)] > cout_[size_t(c)];
@@ -635,10 +659,10 @@ SceneSDF SceneSDF::build(const Scene& scene, const SdfOptions& opt) {
   Buf<unsigned char>& inside = votes;  // reuse: votes are consumed voxel by voxel
   // Per-triangle side tallies from labelled free voxels in the band (per worker, then summed).
   const int workers = std::max(1, std::min(threads, nz));
-  std::vector<std::vector<int>> tallies(static_cast<size_t>(workers));
+  // [side+ out, side+ in, side- out, side- in]; sized here: under emscripten only worker 0 runs.
+  std::vector<std::vector<int>> tallies(static_cast<size_t>(workers), std::vector<int>(size_t(F) * 4, 0));
   detail::parallelFor(nz, workers, [&](int kb, int ke, int w) {
     std::vector<int>& tally = tallies[size_t(w)];
-    tally.assign(size_t(F) * 4, 0);  // [side+ out, side+ in, side- out, side- in]
     for (int k = kb; k < ke; ++k)
       for (int j = 0; j < ny; ++j) {
         size_t id = g.idx(0, j, k);
