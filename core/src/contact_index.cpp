@@ -233,17 +233,20 @@ ContactIndex ContactIndex::build(const Scene& scene, const ContactOptions& o) {
   if (total == 0) throw Error(scene.source + ": the scene surface is too small to sample");
   impl->points.resize(Eigen::Index(total), 3);
   impl->tri.resize(size_t(total));
-  Eigen::Index n = 0;
+  float* P = impl->points.data();  // row-major samples × 3
+  int* triOut = impl->tri.data();
+  const detail::PreparedTri* tp = impl->tris.data();
+  const int* cnt = count.data();
   for (int f = 0; f < F; ++f) {
-    const auto& t = impl->tris[size_t(f)];
-    for (int c = 0; c < count[size_t(f)]; ++c) {
+    const detail::PreparedTri t = tp[f];
+    for (int c = 0; c < cnt[f]; ++c) {
       double r1 = std::sqrt(uniform01(rng)), r2 = uniform01(rng);
       const float v = float(r1 * (1 - r2)), w = float(r1 * r2);
-      impl->points(n, 0) = t.ax + v * t.bx + w * t.cx;
-      impl->points(n, 1) = t.ay + v * t.by + w * t.cy;
-      impl->points(n, 2) = t.az + v * t.bz + w * t.cz;
-      impl->tri[size_t(n)] = f;
-      ++n;
+      P[0] = t.ax + v * t.bx + w * t.cx;
+      P[1] = t.ay + v * t.by + w * t.cy;
+      P[2] = t.az + v * t.bz + w * t.cz;
+      P += 3;
+      *triOut++ = f;
     }
   }
   impl->cloud.pts = &impl->points;
