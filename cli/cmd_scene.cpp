@@ -204,7 +204,8 @@ int benchScene(const std::vector<std::string>& argv) {
     std::printf(
         "usage: longmotion bench scene [--json] [--data DIR] [--file SCENE] [--repeat N] [--threads N]\n"
         "  SDF build (voxel 2 cm) and ContactIndex (1 cm samples) build for the Drake furnished living room\n"
-        "  (DIR/scenes/rooms/drake_furnished_living_room.glb) or --file; lookups per second of both.\n");
+        "  (DIR/scenes/rooms/drake_furnished_living_room.glb) or --file; lookups per second of both.\n"
+        "  --threads N (default 2) is used by both builds.\n");
     return 0;
   }
   const std::string file = a.get("file", a.get("data", defaultDataPath()) + "/scenes/rooms/drake_furnished_living_room.glb");
@@ -227,7 +228,9 @@ int benchScene(const std::vector<std::string>& argv) {
     sdf = SceneSDF::build(scene, so);
     sdfCpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
     auto t1 = now();
-    ci = ContactIndex::build(scene);
+    ContactOptions co;
+    co.threads = so.threads;  // --threads applies to both builds
+    ci = ContactIndex::build(scene, co);
     auto t2 = now();
     sdfT.push_back(secs(t1 - t0));
     kdT.push_back(secs(t2 - t1));
