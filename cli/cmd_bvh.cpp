@@ -38,6 +38,7 @@ int inspectBvh(const std::vector<std::string>& argv) {
   j["source_joints"] = clip.joints.size();
   j["source_frames"] = rep.sourceFrames;
   j["source_fps"] = rep.sourceFps;
+  j["trimmed_source_frames"] = rep.trimmedFrames;
   j["frames"] = m.numFrames();
   j["fps"] = m.fps;
   j["seconds"] = m.seconds();

@@ -176,6 +176,7 @@ BOOST_AUTO_TEST_CASE(retargeting_round_trip_on_our_own_skeleton_is_exact) {
   clip = parseBvh(writeBvh(clip), "own.bvh");  // through the text format too
   RetargetOptions o;
   o.fitBeta = false;
+  o.trimGlitches = false;  // independent random poses per frame would read as capture glitches
   RetargetReport rep;
   Motion mo = retargetBvh(clip, m, o, &rep, "own.bvh");
   BOOST_TEST((rep.convention == BvhConvention::IcloneCC));
@@ -252,7 +253,9 @@ BOOST_AUTO_TEST_CASE(real_cmu_clips_of_each_skeleton) {
     BOOST_TEST(rep.boneDirectionCosP05 >= 0.98, c.file << " cos p05 " << rep.boneDirectionCosP05);
     BOOST_TEST(std::abs(rep.footFloorErrM) <= 0.03, c.file << " foot floor " << rep.footFloorErrM);
     BOOST_TEST(mo.fps == 30.0f);
-    const double expectS = (clip.numFrames() - 1 - (c.conv == BvhConvention::CmuAsf ? 0 : 1)) * clip.frameTime;
+    const double expectS =
+        (clip.numFrames() - 1 - (c.conv == BvhConvention::CmuAsf ? 0 : 1) - rep.trimmedFrames) * clip.frameTime;
+    BOOST_TEST(rep.trimmedFrames <= clip.numFrames() / 5);
     BOOST_TEST(std::abs(mo.seconds() - expectS) < 1.0 / 30.0 + 1e-9, c.file);
     for (auto& p : mo.frames) {
       BOOST_TEST(p.pose.allFinite());
@@ -266,6 +269,26 @@ BOOST_AUTO_TEST_CASE(real_cmu_clips_of_each_skeleton) {
   const double speed = Eigen::Vector2f(b.x() - a.x(), b.z() - a.z()).norm() / w.seconds();
   BOOST_TEST(speed > 0.8);
   BOOST_TEST(speed < 1.6);
+}
+
+BOOST_AUTO_TEST_CASE(capture_glitches_at_clip_ends_are_dropped) {
+  // 16_15's first two frames hold the left arm in the rest pose (a conversion artefact): trimmed
+  const BvhClip clip = loadBvh(dataDir() + "/mocap/cmu/16_15.bvh");
+  RetargetReport rep;
+  Motion m = retargetBvh(clip, mannequin(), RetargetOptions{}, &rep, "16_15");
+  BOOST_TEST(rep.trimmedFrames == 2);
+  RetargetOptions keep;
+  keep.trimGlitches = false;
+  RetargetReport rep2;
+  Motion all = retargetBvh(clip, mannequin(), keep, &rep2, "16_15");
+  BOOST_TEST(rep2.trimmedFrames == 0);
+  BOOST_TEST(all.numFrames() >= m.numFrames());
+  // the kept first frame has the left elbow below the shoulder (arm down), not out in a T
+  BodyWorkspace ws = makeWorkspace(mannequin());
+  ForwardOptions jo;
+  jo.vertices = false;
+  bodyForward(mannequin(), m.frames[0], ws, jo);
+  BOOST_TEST(ws.joints(18, 1) < ws.joints(16, 1) - 0.15f);
 }
 
 BOOST_AUTO_TEST_CASE(unknown_skeleton_is_a_clear_error) {

@@ -268,8 +268,8 @@ BvhConvention detectConvention(const BvhClip& clip, const std::string& what) {
 Motion retargetBvh(const BvhClip& clip, const BodyModel& model, const RetargetOptions& opts, RetargetReport* report,
                    const std::string& what) {
   const Spec& sp = specOf(detectConvention(clip, what));
-  const int skip = opts.skipFrames >= 0 ? opts.skipFrames : sp.skip;
-  const int nSrc = clip.numFrames() - skip;
+  int skip = opts.skipFrames >= 0 ? opts.skipFrames : sp.skip;
+  int nSrc = clip.numFrames() - skip;
   if (nSrc < 2) throw Error(what + ": fewer than 2 motion frames");
   if (!(opts.fps >= 1 && opts.fps <= 240)) throw Error(what + ": output fps out of range [1, 240]");
   const double srcFps = 1.0 / clip.frameTime;
@@ -319,6 +319,36 @@ Motion retargetBvh(const BvhClip& clip, const BodyModel& model, const RetargetOp
     Vec3d a, b;
     hasDir[j] = boneDirs(j, srcRest, a, b);
     C[j] = hasDir[j] ? minimalRotation(a, b) : Mat3d::Identity();
+  }
+
+  // --- capture glitches at the clip ends (CMU conversions carry a few: a first frame with the
+  // root a metre off, an arm still in the T-pose): drop leading / trailing frames from which a
+  // mapped point jumps faster than 15 m/s, at most 10 % of the clip at each end.
+  int trimmed = 0;
+  if (opts.trimGlitches) {
+    const double maxStep = 15.0 * clip.frameTime;
+    std::array<Vec3d, kTargets> A, B;
+    auto points = [&](int f, std::array<Vec3d, kTargets>& P) {
+      bvhPose(clip, f + skip, sp.unit, pose);
+      for (int t = 0; t < kTargets; ++t) P[t] = map.pt[t].valid() ? pointOf(map.pt[t], map, pose) : Vec3d::Zero();
+    };
+    auto jump = [&](int f) {  // between source frames f and f + 1
+      points(f, A);
+      points(f + 1, B);
+      for (int t = 0; t < kTargets; ++t)
+        if ((A[t] - B[t]).norm() > maxStep) return true;
+      return false;
+    };
+    const int limit = std::max(1, nSrc / 10);
+    int begin = 0, end = nSrc;
+    for (int f = 0; f < limit && f + 1 < nSrc; ++f)
+      if (jump(f)) begin = f + 1;
+    for (int f = nSrc - 2; f >= std::max(begin, nSrc - 1 - limit); --f)
+      if (jump(f)) end = f + 1;
+    if (end - begin < 2) throw Error(what + ": fewer than 2 frames without capture glitches");
+    trimmed = nSrc - (end - begin);
+    skip += begin;
+    nSrc = end - begin;
   }
 
   // --- per source frame: global rotations, then local 6D parameters
@@ -473,6 +503,7 @@ Motion retargetBvh(const BvhClip& clip, const BodyModel& model, const RetargetOp
     report->unitToMetre = sp.unit;
     report->sourceFrames = clip.numFrames();
     report->sourceFps = srcFps;
+    report->trimmedFrames = trimmed;
     report->boneDirectionCosP05 = percentile(cosines, 0.05);
     report->boneDirectionCosMin = cosines.empty() ? 0 : *std::min_element(cosines.begin(), cosines.end());
     report->offsetDirectionCosP05 = percentile(offsetCosines, 0.05);

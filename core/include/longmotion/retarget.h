@@ -9,7 +9,7 @@
 // with several children (pelvis, spine3) take their bone up the spine exactly and turn about it
 // to match the side axis (hip–hip, collar–collar).
 // β is fitted to the subject's bone lengths (least squares over the shape components), the
-// root path is scaled by the leg-length ratio, the clip is shifted so the feet stand on y = 0,
+// root path is scaled by the leg-length ratio, glitch frames at the clip ends are dropped, the clip is shifted so the feet stand on y = 0,
 // and everything is resampled to 30 fps (slerp / lerp).
 #pragma once
 #include <string>
@@ -40,6 +40,7 @@ struct RetargetOptions {
   float fps = 30.0f;        ///< output rate
   bool fitBeta = true;      ///< fit β to the source bone lengths (else β = 0)
   int skipFrames = -1;      ///< leading frames to drop; −1 = the convention's T-pose frame(s)
+  bool trimGlitches = true; ///< drop clip-end frames from which a point jumps faster than 15 m/s
 };
 
 struct RetargetReport {
@@ -47,6 +48,7 @@ struct RetargetReport {
   double unitToMetre = 0;
   int sourceFrames = 0;
   double sourceFps = 0;
+  int trimmedFrames = 0;            ///< capture glitches dropped at the clip ends (source frames)
   double boneDirectionCosP05 = 0;   ///< 5th percentile of cos(our bone, source bone), mapped bones × frames
   double boneDirectionCosMin = 0;
   double offsetDirectionCosP05 = 0; ///< same for the rigid offsets pelvis→hips, spine3→collars
