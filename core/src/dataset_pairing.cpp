@@ -112,19 +112,7 @@ void addBox(Scene& s, Vec3 lo, Vec3 hi, const Mat3& R, const Vec3& t, const std:
   const int v0 = int(s.vertices.rows()), f0 = int(s.faces.rows());
   std::vector<Vec3> v;
   std::vector<Eigen::Vector3i> f;
-  auto P = [&](int x, int y, int z) { return Vec3(x ? hi.x() : lo.x(), y ? hi.y() : lo.y(), z ? hi.z() : lo.z()); };
-  auto quad = [&](Vec3 a, Vec3 b, Vec3 c, Vec3 d) {
-    int o = int(v.size());
-    v.insert(v.end(), {a, b, c, d});
-    f.emplace_back(o, o + 1, o + 2);
-    f.emplace_back(o, o + 2, o + 3);
-  };
-  quad(P(0, 0, 0), P(0, 0, 1), P(0, 1, 1), P(0, 1, 0));
-  quad(P(1, 0, 0), P(1, 1, 0), P(1, 1, 1), P(1, 0, 1));
-  quad(P(0, 0, 0), P(1, 0, 0), P(1, 0, 1), P(0, 0, 1));
-  quad(P(0, 1, 0), P(0, 1, 1), P(1, 1, 1), P(1, 1, 0));
-  quad(P(0, 0, 0), P(0, 1, 0), P(1, 1, 0), P(1, 0, 0));
-  quad(P(0, 0, 1), P(1, 0, 1), P(1, 1, 1), P(0, 1, 1));
+  appendBoxMesh(lo, hi, v, f);
   s.vertices.conservativeResize(v0 + int(v.size()), 3);
   for (size_t i = 0; i < v.size(); ++i) s.vertices.row(v0 + int(i)) = (R * v[i] + t).transpose();
   s.faces.conservativeResize(f0 + int(f.size()), 3);

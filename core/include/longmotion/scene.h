@@ -83,4 +83,9 @@ std::string guessCategory(const std::string& name);
 /// height (mean) and extent (local frame); facing = the object's heading. Others get none.
 void detectAffordances(const Scene& scene, SceneObject& obj, float floorY = 0.0f);
 
+/// Appends the axis-aligned box [lo, hi] as 24 vertices / 12 outward-facing triangles (4 corners
+/// per face, so faces stay flat-shaded) to a vertex and face list. Used by the parametric
+/// furniture of the room generator and the dataset's scene recipes.
+void appendBoxMesh(const Vec3& lo, const Vec3& hi, std::vector<Vec3>& v, std::vector<Eigen::Vector3i>& f);
+
 }  // namespace lm
