@@ -144,6 +144,28 @@ int indices(Builder& b, const Faces& f) {
                     TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size());
 }
 
+// A triangle primitive with positions, unit normals, indices and its material; callers add
+// skinning attributes. Returns the primitive (not yet in a mesh).
+tinygltf::Primitive trianglePrimitive(Builder& b, const Points& positions, const Faces& faces, const std::string& name,
+                                      const Eigen::Vector4f& color, bool doubleSided) {
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.attributes["POSITION"] = b.floats(flatten(positions), 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+  prim.attributes["NORMAL"] = b.floats(unitNormals(positions, faces), 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
+  prim.indices = indices(b, faces);
+  prim.material = b.material(name + "_material", color, doubleSided);
+  return prim;
+}
+
+// Adds a one-primitive mesh and returns its index.
+int addMesh(Builder& b, const std::string& name, tinygltf::Primitive prim) {
+  tinygltf::Mesh mesh;
+  mesh.name = name;
+  mesh.primitives.push_back(std::move(prim));
+  b.m.meshes.push_back(mesh);
+  return static_cast<int>(b.m.meshes.size() - 1);
+}
+
 void addBody(Builder& b, const GlbBody& body, bool prefixNames, std::vector<int>& sceneNodes,
              tinygltf::Animation& anim) {
   const std::string& w = body.name;
@@ -202,20 +224,11 @@ void addBody(Builder& b, const GlbBody& body, bool prefixNames, std::vector<int>
     }
   }
 
-  tinygltf::Primitive prim;
-  prim.mode = TINYGLTF_MODE_TRIANGLES;
-  prim.attributes["POSITION"] = b.floats(flatten(body.restVertices), 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
-  prim.attributes["NORMAL"] = b.floats(unitNormals(body.restVertices, body.faces), 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
+  tinygltf::Primitive prim = trianglePrimitive(b, body.restVertices, body.faces, body.name, body.color, false);
   prim.attributes["JOINTS_0"] = b.accessor(joints.data(), joints.size() * 2, TINYGLTF_TARGET_ARRAY_BUFFER,
                                            TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, size_t(V));
   prim.attributes["WEIGHTS_0"] = b.floats(weights, 4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  prim.indices = indices(b, body.faces);
-  prim.material = b.material(body.name + "_material", body.color, false);
-  tinygltf::Mesh mesh;
-  mesh.name = body.name;
-  mesh.primitives.push_back(prim);
-  b.m.meshes.push_back(mesh);
-  const int meshIndex = static_cast<int>(b.m.meshes.size() - 1);
+  const int meshIndex = addMesh(b, body.name, std::move(prim));
 
   // ---- joint nodes (hierarchy by kJointParents; rest local translation J_i - J_parent)
   const int firstJoint = static_cast<int>(b.m.nodes.size());
@@ -297,19 +310,9 @@ void addStatic(Builder& b, const GlbStaticMesh& s, std::vector<int>& sceneNodes)
   if (s.positions.rows() == 0) fail(s.name, "mesh has no vertices");
   if (!finite(s.positions)) fail(s.name, "non-finite positions");
   checkFaces(s.faces, s.positions.rows(), s.name);
-  tinygltf::Primitive prim;
-  prim.mode = TINYGLTF_MODE_TRIANGLES;
-  prim.attributes["POSITION"] = b.floats(flatten(s.positions), 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
-  prim.attributes["NORMAL"] = b.floats(unitNormals(s.positions, s.faces), 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  prim.indices = indices(b, s.faces);
-  prim.material = b.material(s.name + "_material", s.color, true);
-  tinygltf::Mesh mesh;
-  mesh.name = s.name;
-  mesh.primitives.push_back(prim);
-  b.m.meshes.push_back(mesh);
   tinygltf::Node n;
   n.name = s.name;
-  n.mesh = static_cast<int>(b.m.meshes.size() - 1);
+  n.mesh = addMesh(b, s.name, trianglePrimitive(b, s.positions, s.faces, s.name, s.color, true));
   sceneNodes.push_back(b.node(n));
 }
 
