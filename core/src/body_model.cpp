@@ -33,6 +33,7 @@ BodyWorkspace makeWorkspace(const BodyModel& model) {
   ws.vPosed.resize(V, 3);
   ws.vertices.resize(V, 3);
   ws.dPosed.resize(V, 3);
+  ws.dShaped.resize(V, 3);
   ws.restJoints.setZero();
   ws.joints.setZero();
   ws.shapedBeta.setZero();
@@ -260,7 +261,7 @@ void bodyBackward(const BodyModel& model, const BodyParams& p, BodyWorkspace& ws
 
   // shape: v_shaped = T + S β,  J = J_reg · v_shaped
   if (wantBeta) {
-    Points dShaped(V, 3);
+    Points& dShaped = ws.dShaped;  // workspace buffer: the backward pass allocates nothing
     if (dVertices)
       dShaped = ws.dPosed;
     else

@@ -109,6 +109,7 @@ struct BodyWorkspace {
   std::array<Mat3, kJoints> dGlobalR, dSkinR;
   std::array<Vec3, kJoints> dGlobalT, dSkinT;
   Points dPosed;                           ///< V×3
+  Points dShaped;                          ///< V×3 (β gradient only)
 };
 
 /// Allocates a workspace sized for the model (the only allocation of the evaluation path).
