@@ -1,0 +1,339 @@
+// Differentiable body and scene ops (see body_ops.h).
+#include "longmotion/body_ops.h"
+
+#include <cmath>
+#include <string>
+
+#include "longmotion/nn/ops.h"
+#include "longmotion/rotations.h"
+
+namespace lm {
+
+using nn::Shape;
+using nn::Tensor;
+using nn::Var;
+
+BodyOpContext::BodyOpContext(const BodyModel& model, BodyOpConfig config)
+    : model_(&model), config_(std::move(config)) {
+  const int V = model.numVertices();
+  if (config_.vertices.empty()) {
+    subset_.resize(V);
+    for (int v = 0; v < V; ++v) subset_[v] = v;
+  } else {
+    for (int v : config_.vertices)
+      if (v < 0 || v >= V)
+        throw Error("body op: vertex index " + std::to_string(v) + " out of range (body has " +
+                    std::to_string(V) + " vertices)");
+    subset_ = config_.vertices;
+  }
+  ws = makeWorkspace(model);
+  rest.resize(static_cast<int>(subset_.size()), 3);
+  dPosed.resize(static_cast<int>(subset_.size()), 3);
+}
+
+namespace {
+
+using JointMat = Eigen::Matrix<float, kJoints, 3, Eigen::RowMajor>;
+
+void requireFinite(const Tensor& x, const char* what) {
+  if (!x.data.allFinite()) throw Error(std::string("body op: ") + what + " contains NaN or infinity");
+}
+
+class BodyPointsOp : public nn::CustomOp {
+ public:
+  BodyPointsOp(std::shared_ptr<BodyOpContext> ctx, bool hasBeta) : ctx_(std::move(ctx)), hasBeta_(hasBeta) {}
+  std::string name() const override { return "body_points"; }
+
+  void forward(const std::vector<const Tensor*>& in, Tensor& out) override {
+    BodyOpContext& c = *ctx_;
+    const int B = in[0]->shape.rows();
+    const int Vs = c.vertexCount();
+    out.resize(Shape{B, c.pointCount(), 3});
+    for (int b = 0; b < B; ++b) {
+      rowForward(in, b);
+      const Vec3& t = c.params.t;
+      float* o = out.ptr() + std::size_t(b) * c.pointCount() * 3;
+      const int* jj = c.model().skinJoints.data();
+      const float* ww = c.model().skinWeights.data();
+      for (int i = 0; i < Vs; ++i) {
+        const int v = c.subset()[i];
+        Affine34 M = ww[4 * v] * c.ws.skin[jj[4 * v]];
+        for (int k = 1; k < kMaxInfluences; ++k) {
+          const float w = ww[4 * v + k];
+          if (w != 0.0f) M += w * c.ws.skin[jj[4 * v + k]];
+        }
+        const Vec3 y = M.leftCols<3>() * c.rest.row(i).transpose() + M.col(3) + t;
+        o[3 * i] = y[0], o[3 * i + 1] = y[1], o[3 * i + 2] = y[2];
+      }
+      if (c.config().joints)
+        for (int j = 0; j < kJoints; ++j)
+          for (int a = 0; a < 3; ++a) o[3 * (Vs + j) + a] = c.ws.joints(j, a);
+    }
+  }
+
+  void backward(const std::vector<const Tensor*>& in, const Tensor&, const Tensor& dOut,
+                const std::vector<Tensor*>& dIn) override {
+    if (!dIn[0] && !dIn[1] && !dIn[2] && !dIn[3]) return;
+    BodyOpContext& c = *ctx_;
+    const BodyModel& model = c.model();
+    BodyWorkspace& ws = c.ws;
+    const int B = in[0]->shape.rows();
+    const int Vs = c.vertexCount();
+    const bool correctives = model.hasCorrectives();
+    const int* jj = model.skinJoints.data();
+    const float* ww = model.skinWeights.data();
+    for (int b = 0; b < B; ++b) {
+      rowForward(in, b);  // recompute the kinematics of this row (cheaper than storing B copies)
+      const float* g = dOut.ptr() + std::size_t(b) * c.pointCount() * 3;
+      for (int k = 0; k < kJoints; ++k) {
+        ws.dSkinR[k].setZero();
+        ws.dSkinT[k].setZero();
+      }
+      Vec3 dt = Vec3::Zero();
+      // skinning, reversed (same algebra as bodyBackward's sparse path, on the subset only)
+      for (int i = 0; i < Vs; ++i) {
+        const int v = c.subset()[i];
+        const Vec3 gv(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+        dt += gv;
+        const Eigen::RowVector3f pr = c.rest.row(i);
+        Mat3 MR = Mat3::Zero();
+        for (int k = 0; k < kMaxInfluences; ++k) {
+          const float w = ww[4 * v + k];
+          if (w == 0.0f) continue;
+          const int j = jj[4 * v + k];
+          const Vec3 wg = w * gv;
+          ws.dSkinR[j].noalias() += wg * pr;
+          ws.dSkinT[j] += wg;
+          if (correctives) MR += w * ws.skin[j].leftCols<3>();
+        }
+        if (correctives) c.dPosed.row(i) = (MR.transpose() * gv).transpose();
+      }
+      const JointMat* dJ = nullptr;
+      JointMat dJoints;
+      if (c.config().joints) {
+        for (int j = 0; j < kJoints; ++j)
+          for (int a = 0; a < 3; ++a) dJoints(j, a) = g[3 * (Vs + j) + a];
+        dt += dJoints.colwise().sum().transpose();
+        dJ = &dJoints;
+      }
+      // skinning transforms → global transforms (A.R = Rg, A.t = Tg − Rg·J), then kinematics
+      // reversed: parents precede children in the SMPL-X order. Mirrors bodyBackward, which
+      // cannot take a vertex subset (its reverse skinning walks all V vertices).
+      const JointMat& J = ws.restJoints;
+      for (int k = 0; k < kJoints; ++k) {
+        ws.dGlobalR[k] = ws.dSkinR[k] - ws.dSkinT[k] * J.row(k);
+        ws.dGlobalT[k] = ws.dSkinT[k];
+        if (dJ) ws.dGlobalT[k] += dJ->row(k).transpose();
+      }
+      std::array<Mat3, kJoints> dLocalR;
+      for (int i = kJoints - 1; i >= 1; --i) {
+        const int pa = kJointParents[i];
+        const Vec3 rel = (J.row(i) - J.row(pa)).transpose();
+        dLocalR[i].noalias() = ws.globalR[pa].transpose() * ws.dGlobalR[i];
+        ws.dGlobalR[pa].noalias() += ws.dGlobalR[i] * ws.localR[i].transpose();
+        ws.dGlobalR[pa].noalias() += ws.dGlobalT[i] * rel.transpose();
+        ws.dGlobalT[pa] += ws.dGlobalT[i];
+      }
+      dLocalR[0] = ws.dGlobalR[0];
+      if (correctives) {
+        // v_posed = v_shaped + P · f(R), P restricted to the subset's rows
+        Eigen::Matrix<float, kPoseFeatures, 1> df = Eigen::Matrix<float, kPoseFeatures, 1>::Zero();
+        for (int i = 0; i < Vs; ++i) {
+          const int v = c.subset()[i];
+          df.noalias() += model.poseDirs.middleRows(3 * v, 3).transpose() * c.dPosed.row(i).transpose();
+        }
+        for (int j = 1; j < kJoints; ++j)
+          for (int r = 0; r < 3; ++r)
+            for (int cc = 0; cc < 3; ++cc) dLocalR[j](r, cc) += df[9 * (j - 1) + 3 * r + cc];
+      }
+      const BodyParams& p = c.params;
+      if (dIn[0])
+        for (int a = 0; a < 3; ++a) dIn[0]->ptr()[3 * b + a] += dt[a];
+      if (dIn[1]) rot6dToMatrixBackward(p.r.data(), dLocalR[0], dIn[1]->ptr() + 6 * b);
+      if (dIn[2])
+        for (int j = 1; j <= kBodyJoints; ++j)
+          rot6dToMatrixBackward(p.pose.data() + 6 * (j - 1), dLocalR[j],
+                                dIn[2]->ptr() + std::size_t(b) * 6 * kBodyJoints + 6 * (j - 1));
+      if (dIn[3]) {
+        HandPose dl, dr;
+        for (int k = 0; k < kHandJoints; ++k) {
+          dl.segment<3>(3 * k) = axisAngleToMatrixBackward<float>(ws.handAxisAngle[k], dLocalR[kLeftHandFirst + k]);
+          dr.segment<3>(3 * k) =
+              axisAngleToMatrixBackward<float>(ws.handAxisAngle[kHandJoints + k], dLocalR[kRightHandFirst + k]);
+        }
+        float* dh = dIn[3]->ptr() + std::size_t(b) * 2 * kHandPca;
+        Eigen::Map<Eigen::Matrix<float, kHandPca, 1>>(dh) += model.handBasisLeft * dl;
+        Eigen::Map<Eigen::Matrix<float, kHandPca, 1>>(dh + kHandPca) += model.handBasisRight * dr;
+      }
+    }
+  }
+
+ private:
+  // Parameters of row b into ctx.params, kinematics into ctx.ws, rest subset into ctx.rest.
+  void rowForward(const std::vector<const Tensor*>& in, int b) {
+    BodyOpContext& c = *ctx_;
+    BodyParams& p = c.params;
+    p.t = Eigen::Map<const Vec3>(in[0]->ptr() + 3 * b);
+    p.r = Eigen::Map<const Vec6>(in[1]->ptr() + 6 * b);
+    p.pose = Eigen::Map<const Eigen::Matrix<float, 6 * kBodyJoints, 1>>(
+        in[2]->ptr() + std::size_t(b) * 6 * kBodyJoints);
+    p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(in[3]->ptr() + std::size_t(b) * 2 * kHandPca);
+    if (hasBeta_) {
+      const int rb = in[4]->shape.rows() == 1 ? 0 : b;
+      p.beta = Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(in[4]->ptr() + std::size_t(rb) * kBetas);
+    } else {
+      p.beta.setZero();
+    }
+    ForwardOptions fo;
+    fo.vertices = false;  // kinematics only; the subset is skinned by the op
+    bodyForward(c.model(), p, c.ws, fo);
+    const int Vs = c.vertexCount();
+    const BodyModel& model = c.model();
+    for (int i = 0; i < Vs; ++i) c.rest.row(i) = c.ws.vShaped.row(c.subset()[i]);
+    if (model.hasCorrectives()) {
+      auto& f = c.ws.poseFeature;
+      for (int j = 1; j < kJoints; ++j) {
+        const Mat3 d = c.ws.localR[j] - Mat3::Identity();
+        for (int r = 0; r < 3; ++r)
+          for (int cc = 0; cc < 3; ++cc) f[9 * (j - 1) + 3 * r + cc] = d(r, cc);
+      }
+      for (int i = 0; i < Vs; ++i)
+        c.rest.row(i) += (model.poseDirs.middleRows(3 * c.subset()[i], 3) * f).transpose();
+    }
+  }
+
+  std::shared_ptr<BodyOpContext> ctx_;
+  bool hasBeta_;
+};
+
+void requireRows(const Tensor& x, int B, int cols, const char* what) {
+  if (x.shape.rank != 2 || x.shape[0] != B || x.shape[1] != cols)
+    throw Error(std::string("body op: ") + what + " must be [" + std::to_string(B) + ", " + std::to_string(cols) +
+                "], got " + x.shape.str());
+}
+
+// Points [..., 3] → [...]: output shape of the scene ops.
+Shape dropLast(const Shape& s, const char* what) {
+  if (s.rank < 1 || s.cols() != 3) throw Error(std::string(what) + ": points must be [..., 3], got " + s.str());
+  Shape o;
+  o.rank = s.rank - 1;
+  for (int i = 0; i < o.rank; ++i) o.d[i] = s.d[i];
+  return o;
+}
+
+class SdfOp : public nn::CustomOp {
+ public:
+  explicit SdfOp(const SceneSDF& sdf) : sdf_(&sdf) {}
+  std::string name() const override { return "sdf_distance"; }
+  void forward(const std::vector<const Tensor*>& in, Tensor& out) override {
+    const Tensor& x = *in[0];
+    if (!x.data.allFinite()) throw Error("sdf_distance: points contain NaN or infinity");
+    out.resize(dropLast(x.shape, "sdf_distance"));
+    const int n = x.shape.rows();
+    grad_.resize(n, 3);
+    for (int i = 0; i < n; ++i) {
+      Vec3 g;
+      out.ptr()[i] = sdf_->distance(Eigen::Map<const Vec3>(x.ptr() + 3 * i), g);
+      grad_.row(i) = g.transpose();
+    }
+  }
+  void backward(const std::vector<const Tensor*>&, const Tensor&, const Tensor& dOut,
+                const std::vector<Tensor*>& dIn) override {
+    if (!dIn[0]) return;
+    float* d = dIn[0]->ptr();
+    for (int i = 0; i < grad_.rows(); ++i)
+      for (int a = 0; a < 3; ++a) d[3 * i + a] += dOut.ptr()[i] * grad_(i, a);
+  }
+
+ private:
+  const SceneSDF* sdf_;
+  Points grad_;  // d distance / d point, saved by forward
+};
+
+class ContactOp : public nn::CustomOp {
+ public:
+  explicit ContactOp(const ContactIndex& index) : index_(&index) {}
+  std::string name() const override { return "contact_distance"; }
+  void forward(const std::vector<const Tensor*>& in, Tensor& out) override {
+    const Tensor& x = *in[0];
+    if (!x.data.allFinite()) throw Error("contact_distance: points contain NaN or infinity");
+    if (index_->samples() == 0) throw Error("contact_distance: the contact index has no samples");
+    out.resize(dropLast(x.shape, "contact_distance"));
+    const int n = x.shape.rows();
+    unit_.resize(n, 3);
+    for (int i = 0; i < n; ++i) {
+      const Vec3 p = Eigen::Map<const Vec3>(x.ptr() + 3 * i);
+      const ContactHit h = index_->nearest(p);
+      out.ptr()[i] = h.distance;
+      if (h.distance > 0)
+        unit_.row(i) = ((p - h.point) / h.distance).transpose();
+      else
+        unit_.row(i).setZero();
+    }
+  }
+  void backward(const std::vector<const Tensor*>&, const Tensor&, const Tensor& dOut,
+                const std::vector<Tensor*>& dIn) override {
+    if (!dIn[0]) return;
+    float* d = dIn[0]->ptr();
+    for (int i = 0; i < unit_.rows(); ++i)
+      for (int a = 0; a < 3; ++a) d[3 * i + a] += dOut.ptr()[i] * unit_(i, a);
+  }
+
+ private:
+  const ContactIndex* index_;
+  Points unit_;  // (p − q)/|p − q|, saved by forward
+};
+
+}  // namespace
+
+BodyOutput bodyPoints(nn::Tape& tape, const std::shared_ptr<BodyOpContext>& ctx, Var t, Var r6, Var pose6,
+                      Var hands, Var beta) {
+  if (!ctx) throw Error("body op: no context");
+  tape.check(t, "body op t");
+  tape.check(r6, "body op r6");
+  tape.check(pose6, "body op pose6");
+  tape.check(hands, "body op hands");
+  const int B = t.shape().rank == 2 ? t.shape()[0] : -1;
+  if (B < 0 || t.shape()[1] != 3) throw Error("body op: t must be [B, 3], got " + t.shape().str());
+  requireRows(r6.value(), B, 6, "r6");
+  requireRows(pose6.value(), B, 6 * kBodyJoints, "pose6");
+  requireRows(hands.value(), B, 2 * kHandPca, "hands");
+  requireFinite(t.value(), "t");
+  requireFinite(r6.value(), "r6");
+  requireFinite(pose6.value(), "pose6");
+  requireFinite(hands.value(), "hands");
+  std::vector<Var> inputs = {t, r6, pose6, hands};
+  if (beta.valid()) {
+    tape.check(beta, "body op beta");
+    const Shape& s = beta.shape();
+    if (s.rank != 2 || s[1] != kBetas || (s[0] != B && s[0] != 1))
+      throw Error("body op: beta must be [B, 10] or [1, 10], got " + s.str());
+    requireFinite(beta.value(), "beta");
+    inputs.push_back(beta);
+  }
+  BodyOutput o;
+  o.points = tape.custom(std::make_shared<BodyPointsOp>(ctx, beta.valid()), inputs);
+  const int Vs = ctx->vertexCount();
+  if (ctx->config().joints) {
+    o.vertices = nn::slice(o.points, 1, 0, Vs);
+    o.joints = nn::slice(o.points, 1, Vs, kJoints);
+  } else {
+    o.vertices = o.points;
+  }
+  return o;
+}
+
+Var sdfDistance(nn::Tape& tape, const SceneSDF& sdf, Var points) {
+  tape.check(points, "sdf_distance points");
+  if (sdf.size() == 0) throw Error("sdf_distance: the SDF is empty (not built)");
+  dropLast(points.shape(), "sdf_distance");
+  return tape.custom(std::make_shared<SdfOp>(sdf), {points});
+}
+
+Var contactDistance(nn::Tape& tape, const ContactIndex& index, Var points) {
+  tape.check(points, "contact_distance points");
+  dropLast(points.shape(), "contact_distance");
+  return tape.custom(std::make_shared<ContactOp>(index), {points});
+}
+
+}  // namespace lm
