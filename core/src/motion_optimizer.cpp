@@ -1,0 +1,551 @@
+// MotionOptimizer (see motion_optimizer.h).
+#include "longmotion/motion_optimizer.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "longmotion/body_ops.h"
+#include "longmotion/nn/ops.h"
+#include "longmotion/nn/optim.h"
+#include "longmotion/rotations.h"
+
+namespace lm {
+
+namespace {
+
+using nn::Shape;
+using nn::Tensor;
+using nn::Var;
+
+constexpr int kVars = 3 + 6 + kPoseLatent + 2 * kHandPca;  // 65
+constexpr int kLeftAnkle = 7, kRightAnkle = 8;
+constexpr const char* kPartNames[kContactPartCount] = {"left_foot_sole", "right_foot_sole", "gluteus", "back",
+                                                       "thighs", "left_hand", "right_hand"};
+
+// Strided subset of a vertex list, at most `limit` entries (0 = all).
+std::vector<int> strided(const std::vector<int>& all, int limit) {
+  if (limit <= 0 || int(all.size()) <= limit) return all;
+  std::vector<int> out;
+  out.reserve(limit);
+  for (int i = 0; i < limit; ++i) out.push_back(all[std::size_t(i) * all.size() / limit]);
+  return out;
+}
+
+// Pivot runs of one stage: labels per frame (0 left, 1 right, −1 none), runs and their fixed targets.
+struct Run {
+  int begin = 0, end = 0;  // [begin, end)
+  int foot = 0;
+  Points target;           // mean sole vertex positions over the run (part vertex order)
+  float lowAnkle = 0;      // lowest ankle height (either foot) over the run
+};
+
+class Engine {
+ public:
+  Engine(const MotionProblem& pb, const MotionOptimizerOptions& opt) : pb_(pb), opt_(opt) {
+    validate();
+    F_ = int(pb.frames.size());
+    buildLayout();
+    const nn::ParamStore& ps = pb.prior->params();
+    for (int k = 0; k < 3; ++k) {
+      const std::string n = "pose_prior.dec" + std::to_string(k + 1);
+      decW_[k] = ps.find(n + ".weight") ? ps.find(n + ".weight")->value : Tensor();
+      decB_[k] = ps.find(n + ".bias") ? ps.find(n + ".bias")->value : Tensor();
+      if (!ps.find(n + ".weight") || !ps.find(n + ".bias")) throw Error("optimizeMotion: pose prior lacks " + n);
+    }
+    beta_ = Tensor(Shape{1, kBetas});
+    for (int k = 0; k < kBetas; ++k) beta_.ptr()[k] = pb.beta[k];
+    T_.value = Tensor(Shape{F_, 3});
+    R_.value = Tensor(Shape{F_, 6});
+    Z_.value = Tensor(Shape{F_, kPoseLatent});
+    H_.value = Tensor(Shape{F_, 2 * kHandPca});
+    for (nn::Parameter* p : params()) p->grad = Tensor::zeros(p->value.shape);
+    input_ = pb.frames;
+    anchored_.assign(F_, 0);
+    for (int a : pb.anchors) anchored_[a] = 1;
+    // input vertices for the soft anchors
+    setFrames(pb.frames);
+    forward();
+    inputX_ = X_.value();
+  }
+
+  std::vector<nn::Parameter*> params() { return {&T_, &R_, &Z_, &H_}; }
+  int frames() const { return F_; }
+  bool anchored(int f) const { return anchored_[f] != 0; }
+
+  void setFrames(const std::vector<MotionFrame>& fr) {
+    for (int f = 0; f < F_; ++f) {
+      for (int a = 0; a < 3; ++a) T_.value.ptr()[3 * f + a] = fr[f].t[a];
+      for (int a = 0; a < 6; ++a) R_.value.ptr()[6 * f + a] = fr[f].r[a];
+      for (int a = 0; a < kPoseLatent; ++a) Z_.value.ptr()[kPoseLatent * f + a] = fr[f].p[a];
+      for (int a = 0; a < 2 * kHandPca; ++a) H_.value.ptr()[2 * kHandPca * f + a] = fr[f].h[a];
+    }
+  }
+  std::vector<MotionFrame> getFrames(const nn::Parameter* T, const nn::Parameter* R, const nn::Parameter* Z,
+                                     const nn::Parameter* H) const {
+    std::vector<MotionFrame> fr(F_);
+    for (int f = 0; f < F_; ++f) {
+      for (int a = 0; a < 3; ++a) fr[f].t[a] = T->value.ptr()[3 * f + a];
+      for (int a = 0; a < 6; ++a) fr[f].r[a] = R->value.ptr()[6 * f + a];
+      for (int a = 0; a < kPoseLatent; ++a) fr[f].p[a] = Z->value.ptr()[kPoseLatent * f + a];
+      for (int a = 0; a < 2 * kHandPca; ++a) fr[f].h[a] = H->value.ptr()[2 * kHandPca * f + a];
+    }
+    return fr;
+  }
+  std::vector<MotionFrame> frames_() const { return getFrames(&T_, &R_, &Z_, &H_); }
+  std::vector<MotionFrame> gradients() const {
+    nn::Parameter t, r, z, h;
+    t.value = T_.grad, r.value = R_.grad, z.value = Z_.grad, h.value = H_.grad;
+    return getFrames(&t, &r, &z, &h);
+  }
+
+  /// Poses the current variables onto a fresh tape (values in X_).
+  void forward() {
+    tape_.clear();
+    Var z = tape_.param(Z_);
+    Var x = z;
+    for (int k = 0; k < 3; ++k) {  // PosePrior's decoder (pose_prior.h) with constant weights: no weight gradients
+      x = nn::linear(x, tape_.constant(decW_[k]), tape_.constant(decB_[k]));
+      if (k < 2) x = nn::leakyRelu(x, 0.2f);
+    }
+    BodyOutput o = bodyPoints(tape_, ctx_, tape_.param(T_), tape_.param(R_), x, tape_.param(H_), tape_.constant(beta_));
+    X_ = o.points;
+    xPtr_ = X_.value().ptr();
+  }
+
+  /// Pivot runs and their targets from the current X_ (call after forward()).
+  void findPivots() {
+    runs_.clear();
+    pivot_.assign(F_, -1);
+    if (F_ < 3) return;
+    const float* X = X_.value().ptr();
+    auto ankle = [&](int f, int foot) {
+      return Eigen::Map<const Vec3>(X + (std::size_t(f) * P_ + V_ + (foot ? kRightAnkle : kLeftAnkle)) * 3);
+    };
+    std::vector<int> lab(F_, -1);
+    const float k = opt_.pivotRatio;
+    for (int i = 1; i + 1 < F_; ++i) {
+      const float l1 = (ankle(i + 1, 0) - ankle(i, 0)).squaredNorm(), r1 = (ankle(i + 1, 1) - ankle(i, 1)).squaredNorm();
+      const float l2 = (ankle(i + 1, 0) - ankle(i - 1, 0)).squaredNorm(),
+                  r2 = (ankle(i + 1, 1) - ankle(i - 1, 1)).squaredNorm();
+      if (k * r1 < l1 && k * r2 < l2)
+        lab[i] = 1;  // the left ankle moves more: right is the pivot
+      else if (r1 > k * l1 && r2 > k * l2)
+        lab[i] = 0;
+    }
+    std::vector<int> known;
+    for (int i = 1; i + 1 < F_; ++i)
+      if (lab[i] >= 0) known.push_back(i);
+    if (known.empty()) return;
+    for (int i = 1; i < known.front(); ++i) lab[i] = lab[known.front()];
+    for (int i = known.back() + 1; i + 1 < F_; ++i) lab[i] = lab[known.back()];
+    for (std::size_t q = 0; q + 1 < known.size(); ++q) {
+      const int a = known[q], b = known[q + 1], mid = (a + b) / 2;
+      for (int i = a + 1; i < b; ++i) lab[i] = lab[a] == lab[b] || i < mid ? lab[a] : lab[b];
+    }
+    lab[0] = lab[1];
+    lab[F_ - 1] = lab[F_ - 2];
+    pivot_ = lab;
+    for (int b = 0; b < F_;) {
+      int e = b + 1;
+      while (e < F_ && lab[e] == lab[b]) ++e;
+      Run run;
+      run.begin = b, run.end = e, run.foot = lab[b];
+      const std::vector<int>& sole = part_[run.foot];
+      run.target = Points::Zero(int(sole.size()), 3);
+      run.lowAnkle = 1e30f;
+      for (int f = b; f < e; ++f) {
+        for (std::size_t v = 0; v < sole.size(); ++v) run.target.row(int(v)) += point(f, sole[v]).transpose();
+        run.lowAnkle = std::min({run.lowAnkle, ankle(f, 0)[1], ankle(f, 1)[1]});
+      }
+      run.target /= float(e - b);
+      runs_.push_back(std::move(run));
+      b = e;
+    }
+  }
+
+  /// Energies at the current variables with `st`'s weights; if wantGrad, the weighted gradient is
+  /// left in the parameters' grad (zeroed first).
+  MotionEnergies evaluate(const MotionStage& st, bool wantGrad, bool newPivots, int iteration = 0) {
+    forward();
+    if (newPivots) findPivots();
+    if (newPivots) nearestValid_ = false;
+    MotionEnergies e;
+    Tensor& dX = dX_;
+    if (wantGrad) {
+      dX.resize(X_.shape());
+      dX.data.setZero();
+    }
+    float* G = dX.ptr();
+    auto grad = [&](int f, int i) { return Eigen::Map<Vec3>(G + (std::size_t(f) * P_ + i) * 3); };
+
+    // ---- collision
+    if (pb_.sdf) {
+      double sum = 0, frac = 0;
+      for (int f = 0; f < F_; ++f) {
+        double s = 0;
+        hits_.clear();
+        for (std::size_t k = 0; k < sample_.size(); ++k) {
+          const int i = sample_[k];
+          const Vec3 x = point(f, i);
+          // Skip the lookup while the vertex provably stays outside: the trilinear field of a
+          // distance grid changes by at most √3 per metre (2 with margin for the far-field
+          // approximation), so a vertex that was d_last away cannot have reached the surface.
+          SdfCache& c = sdfCache_[std::size_t(f) * sample_.size() + k];
+          if (c.d - 2.f * (x - c.x).norm() > sdfSkipMargin_) continue;
+          Vec3 g;
+          const float d = pb_.sdf->distance(x, g);
+          c.x = x, c.d = d;
+          if (d < 0) s -= d, hits_.push_back({i, g});
+        }
+        const int n = int(hits_.size());
+        if (n == 0) continue;
+        sum += s / n;
+        frac += double(n) / sample_.size();
+        // the penetrating set is held fixed: d/dx of mean |d| over it is −∇d / n
+        if (wantGrad && st.collision != 0) {
+          const float w = st.collision / float(n * F_);
+          for (const Hit& h : hits_) grad(f, h.i) -= w * h.g;
+        }
+      }
+      e.collision = sum / F_;
+      e.penetratingFraction = frac / F_;
+    }
+
+    // ---- contact
+    if (pb_.contacts) {
+      auto maskOf = [&](int f) {
+        return pb_.contactParts.empty() ? std::uint32_t(kContactFeet) : pb_.contactParts[f];
+      };
+      auto countOf = [&](std::uint32_t mask) {
+        int n = 0;
+        for (int k = 0; k < kContactPartCount; ++k)
+          if (mask & (1u << k)) n += int(part_[k].size());
+        return n;
+      };
+      int active = 0;
+      for (int f = 0; f < F_; ++f) active += countOf(maskOf(f)) > 0;
+      double sum = 0;
+      const float sig = opt_.contactSigma;
+      // contactRefresh > 1 reuses the previous nearest samples between re-queries (ICP-style)
+      const bool requery = !nearestValid_ || iteration % std::max(1, opt_.contactRefresh) == 0;
+      nearestValid_ = true;
+      if (nearest_.size() != std::size_t(F_) * V_) nearest_.assign(std::size_t(F_) * V_, Vec3::Zero());
+      for (int f = 0; f < F_ && active > 0; ++f) {
+        const std::uint32_t mask = maskOf(f);
+        const int n = countOf(mask);
+        if (n == 0) continue;
+        const float w = st.contact / float(active * n);
+        double s = 0;
+        for (int k = 0; k < kContactPartCount; ++k) {
+          if (!(mask & (1u << k))) continue;
+          for (int i : part_[k]) {
+            const Vec3 x = point(f, i);
+            Vec3& near = nearest_[std::size_t(f) * V_ + i];
+            if (requery) near = pb_.contacts->nearest(x).point;
+            const Vec3 dv = x - near;  // the sample is held constant
+            const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
+            s += q / (q + sig);
+            if (wantGrad && st.contact != 0) grad(f, i) += (w * sig / ((q + sig) * (q + sig) * q)) * dv;
+          }
+        }
+        sum += s / n;
+      }
+      if (active > 0) e.contact = sum / active;
+    }
+
+    // ---- smoothness (sample vertices + each sole)
+    if (F_ > 1) {
+      double sum = 0;
+      const float wp = st.smooth / float(F_ - 1);
+      auto term = [&](const std::vector<int>& idx) {
+        if (idx.empty()) return;
+        double s = 0;
+        const float w = 2.f * wp / float(idx.size());
+        for (int f = 0; f + 1 < F_; ++f)
+          for (int i : idx) {
+            const Vec3 d = point(f + 1, i) - point(f, i);
+            s += d.squaredNorm();
+            if (wantGrad && st.smooth != 0) {
+              grad(f + 1, i) += w * d;
+              grad(f, i) -= w * d;
+            }
+          }
+        sum += s / idx.size();
+      };
+      term(sample_);
+      term(part_[0]);
+      term(part_[1]);
+      e.smooth = sum / (F_ - 1);
+    }
+
+    // ---- foot (pivot runs)
+    if (!runs_.empty()) {
+      double s = 0, lift = 0;
+      const float wf = st.foot / float(F_);
+      auto pull = [&](int f, int foot, const Points& target) {
+        const std::vector<int>& sole = part_[foot];
+        if (sole.empty()) return;
+        double a = 0;
+        const float w = 2.f * wf / float(sole.size());
+        for (std::size_t v = 0; v < sole.size(); ++v) {
+          const Vec3 d = point(f, sole[v]) - target.row(int(v)).transpose();
+          a += d.squaredNorm();
+          if (wantGrad && st.foot != 0) grad(f, sole[v]) += w * d;
+        }
+        s += a / sole.size();
+      };
+      for (std::size_t q = 0; q < runs_.size(); ++q) {
+        const Run& r = runs_[q];
+        for (int f = r.begin; f < r.end; ++f) pull(f, r.foot, r.target);
+        if (q + 1 < runs_.size()) pull(r.end - 1, runs_[q + 1].foot, runs_[q + 1].target);
+        const int mid = (r.begin + r.end - 1) / 2;
+        const int ja = V_ + (r.foot ? kLeftAnkle : kRightAnkle);  // the swing foot's ankle
+        const float d = point(mid, ja)[1] - r.lowAnkle;
+        lift += double(d) * d;
+        if (wantGrad && st.foot != 0) grad(mid, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
+      }
+      e.foot = s / F_ + opt_.footLift * lift / runs_.size();
+    }
+
+    // ---- soft anchors
+    if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty()) {
+      double s = 0;
+      const float w = 2.f * opt_.anchor / float(pb_.anchors.size() * sample_.size());
+      for (int f : pb_.anchors)
+        for (int i : sample_) {
+          const Vec3 d = point(f, i) - Eigen::Map<const Vec3>(inputX_.ptr() + (std::size_t(f) * P_ + i) * 3);
+          s += d.squaredNorm();
+          if (wantGrad) grad(f, i) += w * d;
+        }
+      e.anchor = s / (pb_.anchors.size() * sample_.size());
+    }
+
+    if (wantGrad) {
+      for (nn::Parameter* p : params()) p->grad.data.setZero();
+      tape_.backward(X_, dX);
+    }
+
+    // ---- prior and input terms act on the variables directly
+    {
+      double sp = 0, si = 0;
+      const float wp = 2.f * opt_.prior / float(F_ * kPoseLatent), wi = opt_.input / float(F_ * kVars);
+      for (int f = 0; f < F_; ++f) {
+        const MotionFrame& in = input_[f];
+        auto l1 = [&](nn::Parameter& P, int width, int j, float x0) {
+          const float d = P.value.ptr()[width * f + j] - x0;
+          si += std::abs(d);
+          if (wantGrad && d != 0) P.grad.ptr()[width * f + j] += d > 0 ? wi : -wi;
+        };
+        for (int j = 0; j < 3; ++j) l1(T_, 3, j, in.t[j]);
+        for (int j = 0; j < 6; ++j) l1(R_, 6, j, in.r[j]);
+        for (int j = 0; j < 2 * kHandPca; ++j) l1(H_, 2 * kHandPca, j, in.h[j]);
+        for (int j = 0; j < kPoseLatent; ++j) {
+          l1(Z_, kPoseLatent, j, in.p[j]);
+          const float z = Z_.value.ptr()[kPoseLatent * f + j];
+          sp += double(z) * z;
+          if (wantGrad) Z_.grad.ptr()[kPoseLatent * f + j] += wp * z;
+        }
+      }
+      e.prior = sp / (F_ * kPoseLatent);
+      e.input = si / (F_ * kVars);
+    }
+    e.total = st.foot * e.foot + st.collision * e.collision + st.contact * e.contact + st.smooth * e.smooth +
+              opt_.prior * e.prior + opt_.input * e.input + (opt_.hardAnchors ? 0.0 : opt_.anchor * e.anchor);
+    return e;
+  }
+
+  const std::vector<int>& pivot() const { return pivot_; }
+  nn::Tensor& paramValue(int k) { return params()[k]->value; }
+
+ private:
+  struct Hit {
+    int i;
+    Vec3 g;
+  };
+  struct SdfCache {
+    Vec3 x = Vec3::Zero();
+    float d = -1;  // < 0: no lookup yet
+  };
+
+  void validate() const {
+    if (!pb_.model) throw Error("optimizeMotion: no body model");
+    if (!pb_.prior) throw Error("optimizeMotion: no pose prior");
+    if (pb_.frames.empty()) throw Error("optimizeMotion: no frames");
+    if (!pb_.beta.allFinite()) throw Error("optimizeMotion: beta contains NaN or infinity");
+    for (std::size_t f = 0; f < pb_.frames.size(); ++f) {
+      const MotionFrame& m = pb_.frames[f];
+      if (!m.t.allFinite() || !m.r.allFinite() || !m.p.allFinite() || !m.h.allFinite())
+        throw Error("optimizeMotion: frame " + std::to_string(f) + " contains NaN or infinity");
+    }
+    for (int a : pb_.anchors)
+      if (a < 0 || a >= int(pb_.frames.size()))
+        throw Error("optimizeMotion: anchor frame " + std::to_string(a) + " out of range (" +
+                    std::to_string(pb_.frames.size()) + " frames)");
+    if (!pb_.contactParts.empty() && pb_.contactParts.size() != pb_.frames.size())
+      throw Error("optimizeMotion: contactParts has " + std::to_string(pb_.contactParts.size()) +
+                  " entries for " + std::to_string(pb_.frames.size()) + " frames");
+    for (const MotionStage& s : opt_.stages)
+      if (s.iterations < 0 || !(s.lr > 0)) throw Error("optimizeMotion: a stage needs iterations >= 0 and lr > 0");
+    if (opt_.sampleVertices < 1) throw Error("optimizeMotion: sampleVertices must be >= 1");
+    if (!(opt_.contactSigma > 0)) throw Error("optimizeMotion: contactSigma must be > 0");
+  }
+
+  void buildLayout() {
+    const BodyModel& m = *pb_.model;
+    const int V = m.numVertices();
+    std::vector<int> slot(V, -1);
+    std::vector<int> verts;
+    auto use = [&](int v) {
+      if (slot[v] < 0) slot[v] = int(verts.size()), verts.push_back(v);
+      return slot[v];
+    };
+    const int stride = std::max(1, V / std::max(1, opt_.sampleVertices));
+    for (int v = 0; v < V; v += stride) sample_.push_back(use(v));
+    std::uint32_t wanted = kContactFeet;  // the soles serve E_foot and E_smooth too
+    for (std::uint32_t mask : pb_.contactParts) wanted |= mask;
+    for (int k = 0; k < kContactPartCount; ++k) {
+      if (!(wanted & (1u << k))) continue;
+      auto it = m.contactParts.find(kPartNames[k]);
+      if (it == m.contactParts.end() || it->second.empty()) {
+        if (k < 2) continue;  // a body without soles: no E_foot; contact on feet then has no vertices
+        throw Error(std::string("optimizeMotion: the body has no contact part '") + kPartNames[k] + "'");
+      }
+      for (int v : strided(it->second, opt_.partVertices)) part_[k].push_back(use(v));
+    }
+    if (pb_.sdf) {
+      sdfCache_.assign(pb_.frames.size() * sample_.size(), SdfCache());
+      sdfSkipMargin_ = pb_.sdf->voxel();
+    }
+    V_ = int(verts.size());
+    P_ = V_ + kJoints;
+    ctx_ = std::make_shared<BodyOpContext>(m, BodyOpConfig{verts, true});
+  }
+
+  Vec3 point(int f, int i) const { return Eigen::Map<const Vec3>(xPtr_ + (std::size_t(f) * P_ + i) * 3); }
+
+  const MotionProblem& pb_;
+  const MotionOptimizerOptions& opt_;
+  int F_ = 0, V_ = 0, P_ = 0;
+  std::vector<int> sample_;
+  std::array<std::vector<int>, kContactPartCount> part_;
+  std::shared_ptr<BodyOpContext> ctx_;
+  Tensor decW_[3], decB_[3], beta_;
+  nn::Parameter T_, R_, Z_, H_;
+  std::vector<MotionFrame> input_;
+  std::vector<char> anchored_;
+  nn::Tape tape_;
+  Var X_;
+  const float* xPtr_ = nullptr;  // X_'s values (valid until the next forward)
+  Tensor inputX_, dX_;
+  std::vector<Run> runs_;
+  std::vector<int> pivot_;
+  std::vector<Vec3> nearest_;  // per frame × body point: nearest contact sample of the last query
+  bool nearestValid_ = false;
+  std::vector<Hit> hits_;  // penetrating vertices of one frame (reused)
+  std::vector<SdfCache> sdfCache_;  // per frame × sample vertex: position and distance at the last lookup
+  float sdfSkipMargin_ = 0;
+};
+
+}  // namespace
+
+const char* contactPartName(int k) {
+  if (k < 0 || k >= kContactPartCount) throw Error("contactPartName: part " + std::to_string(k) + " out of range");
+  return kPartNames[k];
+}
+
+MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionOptimizerOptions& options,
+                                     const std::function<void(const MotionEnergies&)>& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (options.stages.empty()) throw Error("optimizeMotion: no stages");
+  Engine eng(problem, options);
+  MotionOptimizerResult res;
+  {
+    eng.setFrames(problem.frames);
+    res.before = eng.evaluate(options.stages.front(), false, true);
+  }
+  for (std::size_t s = 0; s < options.stages.size(); ++s) {
+    const MotionStage& st = options.stages[s];
+    nn::AdamOptions ao;
+    ao.lr = st.lr;
+    nn::Adam adam(eng.params(), ao);
+    for (int it = 0; it < st.iterations; ++it) {
+      MotionEnergies e = eng.evaluate(st, true, it == 0, it);
+      e.stage = int(s), e.iteration = it;
+      res.history.push_back(e);
+      if (progress) progress(e);
+      if (options.hardAnchors)
+        for (int f = 0; f < eng.frames(); ++f)
+          if (eng.anchored(f))
+            for (nn::Parameter* p : eng.params()) p->grad.data.row(f).setZero();
+      adam.step();
+    }
+    if (!res.history.empty() && int(s) == int(options.stages.size()) - 1) res.pivot = eng.pivot();
+  }
+  res.frames = eng.frames_();
+  res.after = eng.evaluate(options.stages.back(), false, true);  // pivots of the result itself
+  res.after.stage = int(options.stages.size()) - 1;
+  res.after.iteration = options.stages.back().iterations;
+  if (res.pivot.empty()) res.pivot = eng.pivot();
+  res.bodies = decodeMotionFrames(*problem.prior, res.frames, problem.beta);
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+MotionEnergies evaluateMotion(const MotionProblem& problem, const std::vector<MotionFrame>& frames,
+                              const MotionStage& stage, const MotionOptimizerOptions& options,
+                              std::vector<MotionFrame>* gradient) {
+  Engine eng(problem, options);
+  if (frames.size() != problem.frames.size())
+    throw Error("evaluateMotion: " + std::to_string(frames.size()) + " frames for a problem of " +
+                std::to_string(problem.frames.size()));
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const MotionFrame& m = frames[f];
+    if (!m.t.allFinite() || !m.r.allFinite() || !m.p.allFinite() || !m.h.allFinite())
+      throw Error("evaluateMotion: frame " + std::to_string(f) + " contains NaN or infinity");
+  }
+  eng.setFrames(frames);
+  MotionEnergies e = eng.evaluate(stage, gradient != nullptr, true);
+  if (gradient) *gradient = eng.gradients();
+  return e;
+}
+
+std::vector<MotionFrame> encodeMotionFrames(const PosePrior& prior, const std::vector<BodyParams>& bodies) {
+  std::vector<MotionFrame> out(bodies.size());
+  for (std::size_t f = 0; f < bodies.size(); ++f) {
+    out[f].t = bodies[f].t;
+    out[f].r = bodies[f].r;
+    out[f].p = prior.encodeMean(bodies[f].pose);
+    out[f].h = bodies[f].hands;
+  }
+  return out;
+}
+
+std::vector<BodyParams> decodeMotionFrames(const PosePrior& prior, const std::vector<MotionFrame>& frames,
+                                           const Eigen::Matrix<float, kBetas, 1>& beta) {
+  std::vector<BodyParams> out(frames.size());
+  if (frames.empty()) return out;
+  // one batched decode instead of one tape per frame
+  nn::Tape tape;
+  Tensor z(Shape{int(frames.size()), kPoseLatent});
+  for (std::size_t f = 0; f < frames.size(); ++f)
+    for (int k = 0; k < kPoseLatent; ++k) z.ptr()[f * kPoseLatent + k] = frames[f].p[k];
+  Var y = prior.decode(tape, tape.constant(z));
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    BodyParams& b = out[f];
+    b.t = frames[f].t;
+    b.r = frames[f].r;
+    b.hands = frames[f].h;
+    b.beta = beta;
+    for (int j = 0; j < kBodyJoints; ++j) {
+      const Mat3 R = rot6dToMatrix(y.value().ptr() + f * kPoseDim + 6 * j);
+      matrixToRot6d<float>(R, b.pose.data() + 6 * j);
+    }
+  }
+  return out;
+}
+
+}  // namespace lm

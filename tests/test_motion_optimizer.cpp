@@ -1,0 +1,351 @@
+// MotionOptimizer: each term moves a constructed case the right way, anchors hold, energies fall,
+// and the full energy's gradient matches finite differences.
+#define BOOST_TEST_MODULE motion_optimizer
+#include <boost/test/unit_test.hpp>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+
+#include "longmotion/body_ops.h"
+#include "longmotion/mannequin.h"
+#include "longmotion/motion_optimizer.h"
+#include "longmotion/rotations.h"
+
+using namespace lm;
+
+namespace {
+
+const BodyModel& mannequin() {
+  static const BodyModel m = buildMannequin();
+  return m;
+}
+
+const PosePrior& prior() {
+  static PosePrior* p = [] {
+    auto* q = new PosePrior();
+    q->load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors");
+    return q;
+  }();
+  return *p;
+}
+
+Scene boxesScene(const std::vector<std::pair<Vec3, Vec3>>& boxes) {
+  std::vector<Vec3> v;
+  std::vector<Eigen::Vector3i> f;
+  for (const auto& b : boxes) appendBoxMesh(b.first, b.second, v, f);
+  Scene s;
+  s.source = "boxes";
+  s.vertices.resize(Eigen::Index(v.size()), 3);
+  for (size_t i = 0; i < v.size(); ++i) s.vertices.row(Eigen::Index(i)) = v[i].transpose();
+  s.faces.resize(Eigen::Index(f.size()), 3);
+  for (size_t i = 0; i < f.size(); ++i) s.faces.row(Eigen::Index(i)) = f[i].transpose();
+  s.faceObject.assign(f.size(), 0);
+  SceneObject o;
+  o.name = "boxes";
+  o.triangleCount = int(f.size());
+  s.objects.push_back(o);
+  s.updateObjectBounds();
+  return s;
+}
+
+SceneSDF buildSdf(const Scene& s) {
+  SdfOptions o;
+  o.voxel = 0.03f;
+  o.threads = 1;
+  o.room = SdfOptions::Room::No;
+  return SceneSDF::build(s, o);
+}
+ContactIndex buildContacts(const Scene& s) {
+  ContactOptions o;
+  o.spacing = 0.03f;
+  o.threads = 1;
+  return ContactIndex::build(s, o);
+}
+
+// Relaxed standing pose (arms down 70°), as the prior reproduces it.
+BodyParams standing() {
+  BodyParams p;
+  auto setJoint = [&](int joint, const Vec3& aa) { matrixToRot6d<float>(axisAngleToMatrix<float>(aa), p.pose.data() + 6 * (joint - 1)); };
+  setJoint(16, Vec3(0, 0, -1.2f));  // left shoulder down
+  setJoint(17, Vec3(0, 0, 1.2f));
+  return p;
+}
+
+// Body vertices of decoded frames (all vertices), for measurements.
+std::vector<Points> posedVertices(const std::vector<BodyParams>& bodies) {
+  BodyWorkspace ws = makeWorkspace(mannequin());
+  std::vector<Points> out;
+  for (const BodyParams& b : bodies) {
+    bodyForward(mannequin(), b, ws);
+    out.push_back(ws.vertices);
+  }
+  return out;
+}
+
+float lowestSole(const Points& v) {
+  float lo = 1e9f;
+  for (const char* part : {"left_foot_sole", "right_foot_sole"})
+    for (int i : mannequin().contactParts.at(part)) lo = std::min(lo, v(i, 1));
+  return lo;
+}
+
+MotionProblem problemFor(std::vector<MotionFrame> frames) {
+  MotionProblem pb;
+  pb.model = &mannequin();
+  pb.prior = &prior();
+  pb.frames = std::move(frames);
+  return pb;
+}
+
+bool sameFrame(const MotionFrame& a, const MotionFrame& b) {
+  return a.t == b.t && a.r == b.r && a.p == b.p && a.h == b.h;
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(body_half_inside_a_box_is_pushed_out) {
+  // A box whose face cuts the standing body front to back (body faces +Z, box from z = 0 on).
+  Scene s = boxesScene({{Vec3(-0.6f, 0.3f, 0.0f), Vec3(0.6f, 1.4f, 0.8f)}});
+  SceneSDF sdf = buildSdf(s);
+  std::vector<BodyParams> bodies(12, standing());
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  pb.sdf = &sdf;
+  pb.anchors = {0};
+  pb.frames[0].t.z() -= 0.4f;  // the anchor stands clear of the box
+  MotionOptimizerOptions opt;
+  int calls = 0;
+  MotionOptimizerResult r = optimizeMotion(pb, opt, [&](const MotionEnergies&) { ++calls; });
+  BOOST_TEST_MESSAGE("collision " << r.before.collision << " -> " << r.after.collision << ", penetrating "
+                                  << r.before.penetratingFraction << " -> " << r.after.penetratingFraction << " ("
+                                  << r.seconds << " s)");
+  BOOST_TEST(calls == 70);
+  BOOST_TEST(r.history.size() == 70u);
+  BOOST_TEST(r.before.penetratingFraction > 0.2);
+  BOOST_TEST(r.after.collision < 0.3 * r.before.collision);
+  BOOST_TEST(r.after.penetratingFraction < 0.3 * r.before.penetratingFraction);
+  BOOST_TEST(sameFrame(r.frames[0], pb.frames[0]));  // hard anchor
+  // energies decrease over each stage
+  BOOST_TEST(r.history[19].total < r.history[0].total);
+  BOOST_TEST(r.history[69].total < r.history[20].total);
+  // deterministic
+  MotionOptimizerResult r2 = optimizeMotion(pb, opt);
+  bool same = true;
+  for (size_t f = 0; f < r.frames.size(); ++f) same = same && sameFrame(r.frames[f], r2.frames[f]);
+  BOOST_TEST(same);
+}
+
+BOOST_AUTO_TEST_CASE(sliding_stance_foot_gets_planted) {
+  // The right leg swings (hip flexion) while the whole body glides 1 cm per frame: the left foot is
+  // the pivot and slides. Stage with E_foot only (plus smoothness and the defaults).
+  const int F = 31;
+  std::vector<BodyParams> bodies(F, standing());
+  for (int f = 0; f < F; ++f) {
+    const float th = 0.45f * std::sin(2.f * float(M_PI) * f / 30.f);
+    matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(-th, 0, 0)), bodies[f].pose.data() + 6 * (2 - 1));
+    bodies[f].t = Vec3(0.01f * f, 0, 0);
+  }
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  MotionOptimizerOptions opt;
+  opt.stages = {{40, 0.02f, 0.f, 0.f, 0.5f, 1.f}};
+  MotionOptimizerResult r = optimizeMotion(pb, opt);
+  int left = 0;
+  for (int p : r.pivot) left += p == 0;
+  BOOST_TEST(left > F * 3 / 4);
+  // left sole spread: mean distance of its vertices from their mean over the sequence
+  auto spread = [&](const std::vector<BodyParams>& b) {
+    std::vector<Points> V = posedVertices(b);
+    const std::vector<int>& sole = mannequin().contactParts.at("left_foot_sole");
+    double s = 0;
+    for (int i : sole) {
+      Vec3 m = Vec3::Zero();
+      for (const Points& v : V) m += v.row(i).transpose();
+      m /= float(V.size());
+      for (const Points& v : V) s += (v.row(i).transpose() - m).norm();
+    }
+    return s / (sole.size() * V.size());
+  };
+  const double before = spread(decodeMotionFrames(prior(), pb.frames, pb.beta)), after = spread(r.bodies);
+  BOOST_TEST_MESSAGE("left sole spread " << before << " -> " << after << " m; E_foot " << r.before.foot << " -> "
+                                         << r.after.foot);
+  BOOST_TEST(before > 0.05);
+  BOOST_TEST(after < 0.5 * before);
+  BOOST_TEST(r.after.foot < 0.3 * r.before.foot);
+}
+
+BOOST_AUTO_TEST_CASE(floating_body_comes_down_to_contact) {
+  Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}});  // floor top at y = 0
+  SceneSDF sdf = buildSdf(s);
+  ContactIndex ci = buildContacts(s);
+  const int F = 10;
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), std::vector<BodyParams>(F, standing())));
+  const float lo = lowestSole(posedVertices(decodeMotionFrames(prior(), pb.frames, pb.beta))[0]);
+  for (MotionFrame& f : pb.frames) f.t.y() += 0.05f - lo;
+  pb.sdf = &sdf;
+  pb.contacts = &ci;
+  MotionOptimizerResult r = optimizeMotion(pb, MotionOptimizerOptions());
+  std::vector<Points> V = posedVertices(r.bodies);
+  double mean = 0, worst = -1;
+  for (const Points& v : V) {
+    mean += lowestSole(v) / F;
+    worst = std::max(worst, double(std::abs(lowestSole(v))));
+  }
+  BOOST_TEST_MESSAGE("lowest sole vertex " << 0.05 << " -> mean " << mean << ", E_cont " << r.before.contact << " -> "
+                                           << r.after.contact);
+  BOOST_TEST(std::abs(mean) < 0.02);
+  BOOST_TEST(worst < 0.03);
+  BOOST_TEST(r.after.contact < r.before.contact);
+}
+
+BOOST_AUTO_TEST_CASE(anchors_and_contact_selection) {
+  Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}});
+  ContactIndex ci = buildContacts(s);
+  const int F = 8;
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), std::vector<BodyParams>(F, standing())));
+  for (MotionFrame& f : pb.frames) f.t.y() += 0.1f;
+  pb.contacts = &ci;
+  pb.anchors = {0, F - 1};
+  MotionOptimizerOptions opt;
+  opt.stages = {{15, 0.02f, 2.f, 0.f, 0.5f, 0.f}};
+  MotionOptimizerResult r = optimizeMotion(pb, opt);
+  BOOST_TEST(sameFrame(r.frames[0], pb.frames[0]));
+  BOOST_TEST(sameFrame(r.frames[F - 1], pb.frames[F - 1]));
+  BOOST_TEST(r.frames[F / 2].t.y() < pb.frames[F / 2].t.y() - 0.02f);
+  // soft anchors: anchored frames move, but less than the free ones
+  opt.hardAnchors = false;
+  opt.anchor = 10.f;
+  MotionOptimizerResult soft = optimizeMotion(pb, opt);
+  BOOST_TEST(std::abs(soft.frames[0].t.y() - pb.frames[0].t.y()) <
+             std::abs(soft.frames[F / 2].t.y() - pb.frames[F / 2].t.y()));
+  // no active parts → no contact energy, no pull
+  pb.contactParts.assign(F, 0u);
+  MotionOptimizerResult none = optimizeMotion(pb, opt);
+  BOOST_TEST(none.before.contact == 0.0);
+  BOOST_TEST(std::abs(none.frames[F / 2].t.y() - pb.frames[F / 2].t.y()) < 0.01f);
+}
+
+BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
+  Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}, {Vec3(0.05f, 0.2f, -0.5f), Vec3(0.8f, 1.2f, 0.5f)}});
+  SceneSDF sdf = buildSdf(s);
+  ContactIndex ci = buildContacts(s);
+  const int F = 3;
+  std::vector<BodyParams> bodies(F, standing());
+  for (int f = 0; f < F; ++f) {  // right leg swinging, body gliding: the left foot is the (sliding) pivot
+    bodies[f].t = Vec3(0.03f * f, 0.04f, 0.02f * f);
+    matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(-0.3f * f, 0, 0)), bodies[f].pose.data() + 6 * (2 - 1));
+  }
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  pb.sdf = &sdf;
+  pb.contacts = &ci;
+  pb.anchors = {0};
+  pb.contactParts = {kContactFeet, kContactSeated | kContactLeftHand, kContactFeet | kContactBack};
+  MotionOptimizerOptions opt;
+  opt.sampleVertices = 60;
+  opt.partVertices = 6;
+  opt.hardAnchors = false;
+  opt.footLift = 0;  // its target (lowest ankle) depends on the frames; held fixed in the gradient
+  const MotionStage st{1, 0.02f, 1.f, 1.f, 0.5f, 1.f};
+  // evaluate away from the input (the L1 input term has a kink there)
+  std::vector<MotionFrame> x = pb.frames;
+  nn::Rng rng(3);
+  for (MotionFrame& f : x) {
+    for (int k = 0; k < 3; ++k) f.t[k] += rng.uniform(-0.02f, 0.02f);
+    for (int k = 0; k < 6; ++k) f.r[k] += rng.uniform(-0.05f, 0.05f);
+    for (int k = 0; k < kPoseLatent; ++k) f.p[k] += rng.uniform(-0.2f, 0.2f);
+    for (int k = 0; k < 2 * kHandPca; ++k) f.h[k] += rng.uniform(-0.2f, 0.2f);
+  }
+  std::vector<MotionFrame> g;
+  MotionEnergies e = evaluateMotion(pb, x, st, opt, &g);
+  BOOST_TEST_MESSAGE("energies: total " << e.total << " foot " << e.foot << " col " << e.collision << " cont "
+                                        << e.contact << " smooth " << e.smooth << " anchor " << e.anchor);
+  BOOST_TEST(e.collision > 0);
+  BOOST_TEST(e.foot > 0);
+  // directional derivatives along random directions, one block (t, r, p, h) of one frame at a time
+  const float eps = 2e-4f;
+  int checked = 0, failed = 0;
+  for (int f = 0; f < F; ++f)
+    for (int block = 0; block < 4; ++block) {
+      std::vector<MotionFrame> xp = x, xm = x;
+      double an = 0;
+      auto dir = [&](float* p, float* m, const float* gg, int n) {
+        for (int k = 0; k < n; ++k) {
+          const float u = rng.uniform(-1.f, 1.f);
+          p[k] += eps * u;
+          m[k] -= eps * u;
+          an += double(gg[k]) * u;
+        }
+      };
+      if (block == 0) dir(xp[f].t.data(), xm[f].t.data(), g[f].t.data(), 3);
+      if (block == 1) dir(xp[f].r.data(), xm[f].r.data(), g[f].r.data(), 6);
+      if (block == 2) dir(xp[f].p.data(), xm[f].p.data(), g[f].p.data(), kPoseLatent);
+      if (block == 3) dir(xp[f].h.data(), xm[f].h.data(), g[f].h.data(), 2 * kHandPca);
+      const double fd = (evaluateMotion(pb, xp, st, opt).total - evaluateMotion(pb, xm, st, opt).total) / (2.0 * eps);
+      ++checked;
+      const bool ok = std::abs(fd - an) <= 2e-3 + 3e-2 * std::max(std::abs(fd), std::abs(an));
+      if (!ok) ++failed;
+      BOOST_TEST_MESSAGE("frame " << f << " block " << block << ": analytic " << an << " fd " << fd);
+      BOOST_TEST(ok, "frame " << f << " block " << block << ": analytic " << an << " vs finite difference " << fd);
+    }
+  BOOST_TEST(checked == 12);
+}
+
+BOOST_AUTO_TEST_CASE(bad_input) {
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), std::vector<BodyParams>(3, standing())));
+  MotionOptimizerOptions opt;
+  opt.stages = {{1, 0.02f, 1, 1, 1, 1}};
+  {
+    MotionProblem q = pb;
+    q.anchors = {3};
+    BOOST_CHECK_THROW(optimizeMotion(q, opt), lm::Error);
+  }
+  {
+    MotionProblem q = pb;
+    q.frames[1].p[4] = std::nanf("");
+    BOOST_CHECK_THROW(optimizeMotion(q, opt), lm::Error);
+  }
+  {
+    MotionProblem q = pb;
+    q.contactParts = {kContactFeet};
+    BOOST_CHECK_THROW(optimizeMotion(q, opt), lm::Error);
+  }
+  {
+    MotionProblem q = pb;
+    q.prior = nullptr;
+    BOOST_CHECK_THROW(optimizeMotion(q, opt), lm::Error);
+  }
+  {
+    MotionProblem q = pb;
+    q.frames.clear();
+    BOOST_CHECK_THROW(optimizeMotion(q, opt), lm::Error);
+  }
+  MotionOptimizerOptions bad = opt;
+  bad.stages[0].lr = 0;
+  BOOST_CHECK_THROW(optimizeMotion(pb, bad), lm::Error);
+  BOOST_CHECK_NO_THROW(optimizeMotion(pb, opt));  // no scene: only smoothness, foot, prior, input
+}
+
+BOOST_AUTO_TEST_CASE(timing_six_seconds) {
+  // 181 frames (6 s) of a body walking past an obstacle on a floor, default options.
+  Scene s = boxesScene({{Vec3(-3, -0.3f, -3), Vec3(3, 0, 3)}, {Vec3(0.2f, 0, -0.4f), Vec3(0.9f, 0.45f, 0.4f)}});
+  SceneSDF sdf = buildSdf(s);
+  ContactIndex ci = buildContacts(s);
+  const int F = 181;
+  std::vector<BodyParams> bodies(F, standing());
+  for (int f = 0; f < F; ++f) {
+    const float th = 0.4f * std::sin(2.f * float(M_PI) * f / 30.f);
+    matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(-th, 0, 0)), bodies[f].pose.data() + 6 * (1 - 1));
+    matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(th, 0, 0)), bodies[f].pose.data() + 6 * (2 - 1));
+    bodies[f].t = Vec3(0.01f * (f - 90), 0.02f, 0);
+  }
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  pb.sdf = &sdf;
+  pb.contacts = &ci;
+  for (int f = 0; f < F; f += 60) pb.anchors.push_back(f);
+  const std::clock_t c0 = std::clock();
+  MotionOptimizerResult r = optimizeMotion(pb);
+  const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+  BOOST_TEST_MESSAGE("181 frames, 20 + 50 iterations: " << r.seconds << " s wall, " << cpu << " s CPU (single thread); E_col "
+                                                         << r.before.collision << " -> " << r.after.collision
+                                                         << ", E_foot " << r.before.foot << " -> " << r.after.foot);
+  BOOST_TEST(r.after.collision < r.before.collision);
+  BOOST_TEST(r.after.foot < r.before.foot);
+}
