@@ -132,6 +132,12 @@ BOOST_AUTO_TEST_CASE(body_half_inside_a_box_is_pushed_out) {
   bool same = true;
   for (size_t f = 0; f < r.frames.size(); ++f) same = same && sameFrame(r.frames[f], r2.frames[f]);
   BOOST_TEST(same);
+  // skipping the lookups of vertices that provably stayed outside changes nothing
+  opt.sdfSkip = false;
+  MotionOptimizerResult r3 = optimizeMotion(pb, opt);
+  same = true;
+  for (size_t f = 0; f < r.frames.size(); ++f) same = same && sameFrame(r.frames[f], r3.frames[f]);
+  BOOST_TEST(same);
 }
 
 BOOST_AUTO_TEST_CASE(sliding_stance_foot_gets_planted) {
@@ -242,7 +248,6 @@ BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
   opt.sampleVertices = 60;
   opt.partVertices = 6;
   opt.hardAnchors = false;
-  opt.footLift = 0;  // its target (lowest ankle) depends on the frames; held fixed in the gradient
   const MotionStage st{1, 0.02f, 1.f, 1.f, 0.5f, 1.f};
   // evaluate away from the input (the L1 input term has a kink there)
   std::vector<MotionFrame> x = pb.frames;
@@ -254,7 +259,7 @@ BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
     for (int k = 0; k < 2 * kHandPca; ++k) f.h[k] += rng.uniform(-0.2f, 0.2f);
   }
   std::vector<MotionFrame> g;
-  MotionEnergies e = evaluateMotion(pb, x, st, opt, &g);
+  MotionEnergies e = evaluateMotion(pb, x, st, opt, &g, true);  // pivot targets from pb.frames: constants
   BOOST_TEST_MESSAGE("energies: total " << e.total << " foot " << e.foot << " col " << e.collision << " cont "
                                         << e.contact << " smooth " << e.smooth << " anchor " << e.anchor);
   BOOST_TEST(e.collision > 0);
@@ -278,7 +283,9 @@ BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
       if (block == 1) dir(xp[f].r.data(), xm[f].r.data(), g[f].r.data(), 6);
       if (block == 2) dir(xp[f].p.data(), xm[f].p.data(), g[f].p.data(), kPoseLatent);
       if (block == 3) dir(xp[f].h.data(), xm[f].h.data(), g[f].h.data(), 2 * kHandPca);
-      const double fd = (evaluateMotion(pb, xp, st, opt).total - evaluateMotion(pb, xm, st, opt).total) / (2.0 * eps);
+      const double fd =
+          (evaluateMotion(pb, xp, st, opt, nullptr, true).total - evaluateMotion(pb, xm, st, opt, nullptr, true).total) /
+          (2.0 * eps);
       ++checked;
       const bool ok = std::abs(fd - an) <= 2e-3 + 3e-2 * std::max(std::abs(fd), std::abs(an));
       if (!ok) ++failed;

@@ -66,10 +66,11 @@ class Engine {
     input_ = pb.frames;
     anchored_.assign(F_, 0);
     for (int a : pb.anchors) anchored_[a] = 1;
-    // input vertices for the soft anchors
     setFrames(pb.frames);
-    forward();
-    inputX_ = X_.value();
+    if (!opt.hardAnchors && !pb.anchors.empty()) {  // input vertices for the soft anchors
+      forward();
+      inputX_ = X_.value();
+    }
   }
 
   std::vector<nn::Parameter*> params() { return {&T_, &R_, &Z_, &H_}; }
@@ -192,10 +193,12 @@ class Engine {
           const int i = sample_[k];
           const Vec3 x = point(f, i);
           // Skip the lookup while the vertex provably stays outside: the trilinear field of a
-          // distance grid changes by at most √3 per metre (2 with margin for the far-field
-          // approximation), so a vertex that was d_last away cannot have reached the surface.
+          // distance grid changes by at most √3 per metre, so a vertex that was d_last away and
+          // moved less than (d_last − 2 voxels)/2 since cannot have reached the surface (factor
+          // and margin cover the far field's one-voxel approximation). Exact: the skipped
+          // vertices contribute nothing either way.
           SdfCache& c = sdfCache_[std::size_t(f) * sample_.size() + k];
-          if (c.d - 2.f * (x - c.x).norm() > sdfSkipMargin_) continue;
+          if (opt_.sdfSkip && c.d - 2.f * (x - c.x).norm() > sdfSkipMargin_) continue;
           Vec3 g;
           const float d = pb_.sdf->distance(x, g);
           c.x = x, c.d = d;
@@ -418,7 +421,7 @@ class Engine {
     }
     if (pb_.sdf) {
       sdfCache_.assign(pb_.frames.size() * sample_.size(), SdfCache());
-      sdfSkipMargin_ = pb_.sdf->voxel();
+      sdfSkipMargin_ = 2.f * pb_.sdf->voxel();
     }
     V_ = int(verts.size());
     P_ = V_ + kJoints;
@@ -497,7 +500,7 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
 
 MotionEnergies evaluateMotion(const MotionProblem& problem, const std::vector<MotionFrame>& frames,
                               const MotionStage& stage, const MotionOptimizerOptions& options,
-                              std::vector<MotionFrame>* gradient) {
+                              std::vector<MotionFrame>* gradient, bool pivotsFromProblem) {
   Engine eng(problem, options);
   if (frames.size() != problem.frames.size())
     throw Error("evaluateMotion: " + std::to_string(frames.size()) + " frames for a problem of " +
@@ -507,8 +510,12 @@ MotionEnergies evaluateMotion(const MotionProblem& problem, const std::vector<Mo
     if (!m.t.allFinite() || !m.r.allFinite() || !m.p.allFinite() || !m.h.allFinite())
       throw Error("evaluateMotion: frame " + std::to_string(f) + " contains NaN or infinity");
   }
+  if (pivotsFromProblem) {  // as at a stage start: pivot runs and targets from the problem's frames
+    eng.forward();
+    eng.findPivots();
+  }
   eng.setFrames(frames);
-  MotionEnergies e = eng.evaluate(stage, gradient != nullptr, true);
+  MotionEnergies e = eng.evaluate(stage, gradient != nullptr, !pivotsFromProblem);
   if (gradient) *gradient = eng.gradients();
   return e;
 }

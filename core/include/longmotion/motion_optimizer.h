@@ -96,6 +96,9 @@ struct MotionOptimizerOptions {
   /// first); in between the previous samples are reused (ICP-style; q is held constant in the
   /// gradient anyway). 1 = every iteration (the reference); larger is faster, slightly inexact.
   int contactRefresh = 1;
+  /// Skip the SDF lookup of a vertex that provably stayed outside since its last lookup (exact:
+  /// same result; false only to check that).
+  bool sdfSkip = true;
 };
 
 /// Unweighted term values (and the weighted total) at one set of variables.
@@ -134,12 +137,14 @@ struct MotionProblem {
 MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionOptimizerOptions& options = {},
                                      const std::function<void(const MotionEnergies&)>& progress = {});
 
-/// Energies of `frames` under `stage`'s weights (pivots found from these frames), without
-/// optimizing; `gradient` (if given) receives dE/d(variables) per frame (anchors not frozen).
-/// Used by the tests to check the gradient against finite differences.
+/// Energies of `frames` (same count as problem.frames) under `stage`'s weights, without
+/// optimizing. Pivot runs and their targets come from `frames` themselves, or, with
+/// pivotsFromProblem, from problem.frames (as during a stage: then they are constants of the
+/// energy and the gradient is exact for E_foot too). `gradient` (if given) receives
+/// dE/d(variables) per frame (anchors not frozen). Same errors as optimizeMotion.
 MotionEnergies evaluateMotion(const MotionProblem& problem, const std::vector<MotionFrame>& frames,
                               const MotionStage& stage, const MotionOptimizerOptions& options = {},
-                              std::vector<MotionFrame>* gradient = nullptr);
+                              std::vector<MotionFrame>* gradient = nullptr, bool pivotsFromProblem = false);
 
 /// Frames → variables: t, r, h copied, p = the prior's latent mean of each frame's pose.
 std::vector<MotionFrame> encodeMotionFrames(const PosePrior& prior, const std::vector<BodyParams>& bodies);
