@@ -19,6 +19,9 @@ int benchScene(const std::vector<std::string>& args);
 int benchNn(const std::vector<std::string>& args);
 // train subjects
 int trainPosePrior(const std::vector<std::string>& args);
+int trainNets(const std::string& kind, const std::vector<std::string>& args);
+// eval subjects
+int evalRecon(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
@@ -65,6 +68,11 @@ int dispatch(const char* group, const std::vector<Entry>& table, const std::vect
 const std::vector<Entry>& trainTable() {
   static const std::vector<Entry> t = {
       {"pose-prior", lm::cli::trainPosePrior, "the 32-d pose VAE on the retargeted CMU training subjects"},
+      {"route", [](const std::vector<std::string>& a) { return lm::cli::trainNets("route", a); }, "RouteNet: root path between two bodies"},
+      {"pose", [](const std::vector<std::string>& a) { return lm::cli::trainNets("pose", a); }, "PoseNet: body pose along a frozen RouteNet's path"},
+      {"cvae", [](const std::vector<std::string>& a) { return lm::cli::trainNets("cvae", a); }, "SubgoalCVAE: bodies at sub-goals from the scene around them"},
+      {"basenet", [](const std::vector<std::string>& a) { return lm::cli::trainNets("base", a); }, "BaseNet: route and pose in one network"},
+      {"all", [](const std::vector<std::string>& a) { return lm::cli::trainNets("all", a); }, "every learned stage, both variants, ablations; test evaluation"},
   };
   return t;
 }
@@ -76,10 +84,18 @@ const std::vector<Entry>& datasetTable() {
   return t;
 }
 
+const std::vector<Entry>& evalTable() {
+  static const std::vector<Entry> t = {
+      {"recon", lm::cli::evalRecon, "reconstruction of held-out segments and sub-goal samples for every trained network"},
+  };
+  return t;
+}
+
 int inspect(const std::vector<std::string>& a) { return dispatch("inspect", inspectTable(), a); }
 int train(const std::vector<std::string>& a) { return dispatch("train", trainTable(), a); }
 int bench(const std::vector<std::string>& a) { return dispatch("bench", benchTable(), a); }
 int dataset(const std::vector<std::string>& a) { return dispatch("dataset", datasetTable(), a); }
+int eval(const std::vector<std::string>& a) { return dispatch("eval", evalTable(), a); }
 
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
@@ -88,6 +104,7 @@ const std::vector<Entry>& commands() {
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
       {"dataset", dataset, "build training datasets (segments, sub-goals, fitted scenes) from motion capture"},
+      {"eval", eval, "evaluate trained stages on held-out subjects (recon) and print tables"},
   };
   return t;
 }

@@ -37,6 +37,10 @@ class Adam {
   /// Learning-rate schedule hook: (step t ≥ 1, base lr) → lr for that step. Empty = constant.
   std::function<float(int, float)> schedule;
   const std::vector<Parameter*>& params() const { return params_; }
+  /// Optimizer state (first / second moments per parameter, step count) for checkpoints.
+  std::vector<Mat>& firstMoments() { return m_; }
+  std::vector<Mat>& secondMoments() { return v_; }
+  void setStepCount(int t) { t_ = t; }
 
  private:
   std::vector<Parameter*> params_;

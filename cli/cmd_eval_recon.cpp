@@ -1,0 +1,223 @@
+// `longmotion eval recon`: reconstruction of held-out segments given their ground-truth start
+// and end bodies (design §8) for every trained variant in a models folder and the linear
+// interpolation baseline, per class group; and the sub-goal CVAE at held-out sub-goals
+// (penetration, diversity, sitting at seated sub-goals). Markdown + JSON.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "longmotion/mannequin.h"
+#include "longmotion/nn/safetensors.h"
+#include "longmotion/training.h"
+
+namespace lm::cli {
+
+namespace {
+namespace fs = std::filesystem;
+
+std::string readAll(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw Error(path + ": cannot open");
+  std::string s;
+  char buf[1 << 16];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+  std::fclose(f);
+  return s;
+}
+
+template <class Net>
+std::unique_ptr<Net> loadNet(const std::string& path, const std::string& kind) {
+  if (!fs::exists(path)) return nullptr;
+  const std::string bytes = readAll(path);
+  auto net = std::make_unique<Net>(loadNetConfig(bytes, kind, path), 1);
+  nn::decodeParams(net->params(), bytes, path);
+  return net;
+}
+
+const char* groupOf(SegmentClass c) {
+  switch (c) {
+    case SegmentClass::Walk:
+    case SegmentClass::Turn: return "locomotion";
+    case SegmentClass::SitDown:
+    case SegmentClass::StandUp:
+    case SegmentClass::LieDown:
+    case SegmentClass::GetUp: return "sit_lie";
+    default: return "other";
+  }
+}
+
+nlohmann::json reconJson(const ReconMetrics& m) {
+  return {{"segments", m.segments}, {"l1_t_x100", m.l1t}, {"l1_r_x100", m.l1r}, {"l1_p_x100", m.l1p},
+          {"mpjpe_mm", m.mpjpeMm}, {"mpvpe_mm", m.mpvpeMm}, {"v2v_mm", m.v2vMm}};
+}
+}  // namespace
+
+int evalRecon(const std::vector<std::string>& argv) {
+  if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
+    std::printf(
+        "usage: longmotion eval recon [--data FILE] [--models DIR] [--split test|validation] [--out DIR]\n"
+        "                             [--limit N] [--samples K] [--json]\n"
+        "  Reconstruction of held-out segments from their ground-truth start and end bodies for every\n"
+        "  network in DIR (default models) and linear interpolation: L1 x100 of t, r (6D), p; MPJPE,\n"
+        "  MPVPE, neighbour v2v (mm), per class group; the sub-goal CVAE at held-out sub-goals: vertices\n"
+        "  inside the scene (%%), APD over K samples (m), sitting rate at seated sub-goals. Writes\n"
+        "  OUT/recon_<split>.md and .json (default OUT = DIR/logs).\n");
+    return 0;
+  }
+  Args a(argv, {"json"}, {"data", "models", "split", "out", "limit", "samples"}, "eval recon");
+  const std::string data = a.get("data", "out/dataset.safetensors");
+  const char* me = std::getenv("LONGMOTION_MODELS");
+  const std::string models = a.get("models", me && *me ? me : "models");
+  const std::string splitS = a.get("split", "test");
+  if (splitS != "test" && splitS != "validation") throw Error("--split: expected test or validation, got '" + splitS + "'");
+  const Split split = splitS == "test" ? Split::Test : Split::Validation;
+  const std::string out = a.get("out", models + "/logs");
+  const int limit = a.integer("limit", 0, 0, 1 << 30);
+  const int K = a.integer("samples", 10, 2, 100);
+  const TrainingData d = loadTrainingData(data);
+  const BodyModel body = buildMannequin();
+  PosePrior prior(1);
+  prior.load(models + "/pose_prior.safetensors");
+
+  std::vector<int> segs = d.segmentIndices(split);
+  if (limit > 0 && int(segs.size()) > limit) segs.resize(size_t(limit));
+  struct Method {
+    std::string name;
+    std::unique_ptr<RouteNet> route;
+    std::unique_ptr<PoseNet> pose;
+    std::unique_ptr<BaseNet> base;
+    bool interp = false;
+  };
+  std::vector<Method> methods;
+  methods.push_back(Method{"linear interpolation", nullptr, nullptr, nullptr, true});
+  auto addPair = [&](const std::string& label, const std::string& r, const std::string& p) {
+    Method m{label, loadNet<RouteNet>(models + "/" + r + ".safetensors", "route"), loadNet<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false};
+    if (m.route && m.pose) methods.push_back(std::move(m));
+  };
+  addPair("paper RouteNet + PoseNet", "route_paper", "pose_paper");
+  addPair("ours RouteNet + PoseNet", "route_ours", "pose_ours");
+  addPair("ours, no scene", "route_ours_noscene", "pose_ours_noscene");
+  addPair("ours, RouteNet t only", "route_ours_tonly", "pose_ours");
+  for (const std::string v : {"paper", "ours"}) {
+    Method m{v + " BaseNet", nullptr, nullptr, loadNet<BaseNet>(models + "/base_" + v + ".safetensors", "base"), false};
+    if (m.base) methods.push_back(std::move(m));
+  }
+
+  nlohmann::json J;
+  J["split"] = splitS;
+  J["dataset"] = data;
+  std::string md = "# Reconstruction on the " + splitS + " subjects\n\nGround-truth start and end bodies; 60 in-between frames per segment; "
+                   "dataset `" + fs::path(data).filename().string() + "`. L1 ×100 of t (m), r (6D), p (latent); MPJPE over the 22 body joints, "
+                   "MPVPE over every 4th vertex, neighbour v2v = error of per-frame vertex displacement (mm).\n\n";
+  const char* groups[] = {"all", "locomotion", "sit_lie", "other"};
+  for (const char* g : groups) {
+    std::vector<int> idx;
+    for (int i : segs)
+      if (std::string(g) == "all" || groupOf(d.segments[size_t(i)].cls) == std::string(g)) idx.push_back(i);
+    if (idx.empty()) continue;
+    md += "## " + std::string(g) + " (" + std::to_string(idx.size()) + " segments)\n\n| method | L1 t | L1 r | L1 p | MPJPE | MPVPE | v2v |\n|---|---|---|---|---|---|---|\n";
+    for (Method& m : methods) {
+      ReconMetrics rm;
+      for (size_t i = 0; i < idx.size(); i += 32) {
+        std::vector<int> part(idx.begin() + i, idx.begin() + std::min(idx.size(), i + 32));
+        const NetConfig* cfg = m.route ? &m.route->config() : m.base ? &m.base->config() : nullptr;
+        BatchOptions bo;
+        bo.points = cfg ? cfg->points : 512;
+        bo.world = cfg && cfg->variant == NetVariant::Paper;
+        SegmentBatch b;
+        makeSegmentBatch(d, part, body, bo, nullptr, b);
+        nn::Tensor pred = m.interp ? b.interp : m.base ? predictSegmentsBase(*m.base, b) : predictSegments(*m.route, *m.pose, b);
+        accumulateRecon(body, prior, b, pred, rm);
+      }
+      finishRecon(rm);
+      J["recon"][g][m.name] = reconJson(rm);
+      char line[256];
+      std::snprintf(line, sizeof line, "| %s | %.2f | %.2f | %.2f | %.1f | %.1f | %.2f |\n", m.name.c_str(), rm.l1t, rm.l1r, rm.l1p,
+                    rm.mpjpeMm, rm.mpvpeMm, rm.v2vMm);
+      md += line;
+      std::fprintf(stderr, "eval recon: %-10s %-28s MPJPE %.1f mm\n", g, m.name.c_str(), rm.mpjpeMm);
+    }
+    md += "\n";
+  }
+
+  // ---- sub-goal CVAE
+  std::vector<int> sgs = d.subgoalIndices(split);
+  if (limit > 0 && int(sgs.size()) > limit) sgs.resize(size_t(limit));
+  md += "## SubgoalCVAE at held-out sub-goals (" + std::to_string(sgs.size()) + ", " + std::to_string(K) + " samples each)\n\n"
+        "Penetration: vertices with SDF < 0 in the paired scene (%, mean over samples). APD: mean pairwise joint distance over the K "
+        "samples (m). Sit: seated sub-goals whose sample has a gluteus vertex within 5 cm of a seat surface.\n\n"
+        "| model | penetration % | APD m | seated sub-goals | sit rate |\n|---|---|---|---|---|\n";
+  for (const std::string v : {"paper", "ours"}) {
+    auto net = loadNet<SubgoalCVAE>(models + "/cvae_" + v + ".safetensors", "cvae");
+    if (!net) continue;
+    BatchOptions bo;
+    bo.points = net->config().points;
+    bo.world = net->config().variant == NetVariant::Paper;
+    BodyWorkspace ws = makeWorkspace(body);
+    const auto& glute = body.contactParts.at("gluteus");
+    double pen = 0, apd = 0;
+    long penN = 0, apdN = 0, seated = 0, sat = 0;
+    nn::Rng rng(12345);
+    for (size_t i = 0; i < sgs.size(); i += 16) {
+      std::vector<int> part(sgs.begin() + i, sgs.begin() + std::min(sgs.size(), i + 16));
+      SubgoalBatch b;
+      makeSubgoalBatch(d, part, body, bo, nullptr, b);
+      std::vector<std::vector<Points>> joints(part.size());
+      std::vector<int> sitHits(part.size(), 0);
+      for (int k = 0; k < K; ++k) {
+        const nn::Tensor y = sampleSubgoals(*net, b, &rng);
+        for (int s = 0; s < b.size(); ++s) {
+          const float* v = y.ptr() + size_t(s) * kBodyVec;
+          BodyParams p;
+          p.t = Eigen::Map<const Vec3>(v);
+          p.r = Eigen::Map<const Vec6>(v + 3);
+          p.pose = prior.decodePose(Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(v + 9));
+          p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(v + 9 + kPoseLatent);
+          p.beta = Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(b.beta.ptr() + size_t(s) * kBetas);
+          bodyForward(body, p, ws, ForwardOptions{true});
+          int inside = 0;
+          for (int q = 0; q < body.numVertices(); ++q)
+            if (boxUnionSdf(b.boxes[size_t(s)], ws.vertices.row(q).transpose()) < 0) ++inside;
+          pen += double(inside) / body.numVertices(), ++penN;
+          joints[size_t(s)].push_back(ws.joints.topRows(22));
+          if (b.state[size_t(s)] == BodyState::Seated) {
+            std::vector<OrientedBox> seats;
+            for (const auto& ob : b.boxes[size_t(s)])
+              if (ob.seat) seats.push_back(ob);
+            float best = 1e9f;
+            for (int q : glute) best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
+            if (best <= 0.05f) sitHits[size_t(s)]++;
+          }
+        }
+      }
+      for (int s = 0; s < b.size(); ++s) {
+        double sum = 0;
+        int n = 0;
+        for (int x = 0; x < K; ++x)
+          for (int y2 = x + 1; y2 < K; ++y2, ++n) sum += (joints[size_t(s)][size_t(x)] - joints[size_t(s)][size_t(y2)]).rowwise().norm().mean();
+        apd += sum / std::max(1, n), ++apdN;
+        if (b.state[size_t(s)] == BodyState::Seated) seated += K, sat += sitHits[size_t(s)];
+      }
+    }
+    const double penPct = penN ? 100 * pen / penN : 0, apdM = apdN ? apd / apdN : 0;
+    const double sitRate = seated ? double(sat) / seated : std::nan("");
+    J["cvae"][v] = {{"subgoals", sgs.size()}, {"samples", K}, {"penetration_pct", penPct}, {"apd_m", apdM},
+                    {"seated_subgoals", seated / K}, {"sit_rate", sitRate}};
+    char line[256];
+    std::snprintf(line, sizeof line, "| %s | %.2f | %.3f | %ld | %.2f |\n", v.c_str(), penPct, apdM, seated / K, sitRate);
+    md += line;
+    std::fprintf(stderr, "eval recon: cvae %-6s penetration %.2f %%  APD %.3f m  sit %.2f (%ld seated)\n", v.c_str(), penPct, apdM,
+                 sitRate, seated / K);
+  }
+  fs::create_directories(out);
+  writeFileAtomic(out + "/recon_" + splitS + ".md", md);
+  writeFileAtomic(out + "/recon_" + splitS + ".json", J.dump(2));
+  if (a.has("json")) std::printf("%s\n", J.dump().c_str());
+  else std::printf("%s", md.c_str());
+  return 0;
+}
+
+}  // namespace lm::cli

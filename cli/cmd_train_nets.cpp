@@ -1,0 +1,467 @@
+// `longmotion train route|pose|base|cvae|all`: trains the learned stages on a dataset file
+// (`longmotion dataset build`), data-parallel over --threads replicas, with a progress line,
+// per-epoch checkpoints (resume with --resume), a CSV log and an SVG plot of the curves.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "longmotion/dataset.h"
+#include "longmotion/mannequin.h"
+#include "longmotion/nn/ops.h"
+#include "longmotion/nn/safetensors.h"
+#include "longmotion/training.h"
+#include "plot.h"
+
+namespace lm::cli {
+
+int evalRecon(const std::vector<std::string>& argv);
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::uint64_t mixSeed(std::uint64_t a, std::uint64_t b) {
+  std::uint64_t z = a ^ (b + 0x9E3779B97F4A7C15ull + (a << 6) + (a >> 2));
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+struct Common {
+  std::string data, out;
+  NetVariant variant = NetVariant::Ours;
+  bool noScene = false, routeTOnly = false, resume = false;
+  int epochs = 0, batch = 0, threads = 2, seed = 1, limit = 0;
+  float lr = 0;
+};
+
+/// File stem of a trained network: <kind>_<variant>[_noscene][_tonly].
+std::string netName(const std::string& kind, const NetConfig& c) {
+  std::string n = kind + "_" + netVariantName(c.variant);
+  if (!c.useScene) n += "_noscene";
+  if (c.routeTOnly) n += "_tonly";
+  return n;
+}
+
+NetConfig configOf(const Common& o) {
+  NetConfig c;
+  c.variant = o.variant;
+  c.useScene = !o.noScene;
+  c.routeTOnly = o.routeTOnly;
+  return c;
+}
+
+// The generic loop: shuffled epochs of batches, each batch split over the replicas.
+struct Loop {
+  std::string name, title;
+  std::vector<nn::ParamStore*> replicas;
+  std::vector<int> train, val;
+  int epochs = 1, batch = 16, seed = 1;
+  float lr = 1e-3f;
+  // loss of a part of a batch on replica r (gradients accumulated into that replica); epoch is
+  // fractional (for annealing)
+  std::function<double(int r, const std::vector<int>& idx, nn::Rng& rng, double epoch)> step;
+  // validation loss over the given indices (no gradients)
+  std::function<double(const std::vector<int>& idx)> validate;
+  std::string extraColumn;  // optional second validation metric name
+  std::function<double()> extra;
+};
+
+void saveCheckpoint(const std::string& path, nn::ParamStore& ps, nn::Adam& adam, int epoch, const std::string& csv) {
+  std::vector<nn::Tensor> tensors;
+  tensors.reserve(2 * adam.params().size());
+  std::vector<nn::NamedTensor> named;
+  for (const nn::Parameter* p : ps.all()) named.push_back({p->name, &p->value});
+  const auto& ap = adam.params();
+  auto& m1 = adam.firstMoments();
+  auto& m2 = adam.secondMoments();
+  for (size_t i = 0; i < ap.size() && i < m1.size(); ++i) {
+    tensors.push_back(nn::Tensor::fromMat(m1[i]));
+    tensors.push_back(nn::Tensor::fromMat(m2[i]));
+  }
+  for (size_t i = 0; i < ap.size() && i < m1.size(); ++i) {
+    named.push_back({"adam.m." + ap[i]->name, &tensors[2 * i]});
+    named.push_back({"adam.v." + ap[i]->name, &tensors[2 * i + 1]});
+  }
+  nn::saveSafetensors(path, named, nn::Dtype::F32,
+                      {{"epoch", std::to_string(epoch)}, {"step", std::to_string(adam.stepCount())}, {"csv", csv}});
+}
+
+// Returns the last finished epoch (0 when there is no checkpoint).
+int loadCheckpoint(const std::string& path, nn::ParamStore& ps, nn::Adam& adam, std::string& csv) {
+  if (!fs::exists(path)) return 0;
+  std::map<std::string, std::string> meta;
+  auto t = nn::loadSafetensors(path, &meta);
+  for (nn::Parameter* p : ps.all()) {
+    auto it = t.find(p->name);
+    if (it == t.end() || it->second.shape != p->value.shape) throw Error(path + ": checkpoint does not match the network (" + p->name + ")");
+    p->value = it->second;
+  }
+  const auto& ap = adam.params();
+  auto& m1 = adam.firstMoments();
+  auto& m2 = adam.secondMoments();
+  for (size_t i = 0; i < ap.size() && i < m1.size(); ++i) {
+    auto a = t.find("adam.m." + ap[i]->name), b = t.find("adam.v." + ap[i]->name);
+    if (a == t.end() || b == t.end()) throw Error(path + ": checkpoint lacks optimizer state for " + ap[i]->name);
+    m1[i] = a->second.data;
+    m2[i] = b->second.data;
+  }
+  adam.setStepCount(std::stoi(meta["step"]));
+  csv = meta["csv"];
+  return std::stoi(meta["epoch"]);
+}
+
+nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
+  nn::ParamStore& master = *L.replicas[0];
+  nn::Adam adam(master, nn::AdamOptions{L.lr});
+  const int steps = std::max<int>(1, int(L.train.size()) / L.batch);
+  adam.schedule = nn::cosineDecay(L.epochs * steps, L.lr * 0.05f);
+  fs::create_directories(outDir + "/checkpoints");
+  fs::create_directories(outDir + "/logs");
+  const std::string ckpt = outDir + "/checkpoints/" + L.name + ".safetensors";
+  std::string csv = "epoch,train_loss,val_loss" + (L.extraColumn.empty() ? "" : "," + L.extraColumn) + ",seconds\n";
+  int startEpoch = 1;
+  if (resume) {
+    const int done = loadCheckpoint(ckpt, master, adam, csv);
+    if (done > 0) std::fprintf(stderr, "train %s: resuming after epoch %d (%s)\n", L.name.c_str(), done, ckpt.c_str());
+    startEpoch = done + 1;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  double lastVal = std::nan(""), lastExtra = std::nan(""), lastTrain = std::nan("");
+  for (int ep = startEpoch; ep <= L.epochs; ++ep) {
+    nn::Rng shuffle(mixSeed(std::uint64_t(L.seed), std::uint64_t(ep)));
+    std::vector<int> order = L.train;
+    for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[size_t(shuffle.next() % (i + 1))]);
+    double sum = 0;
+    int nb = 0;
+    for (int b = 0; b < steps; ++b) {
+      std::vector<int> idx(order.begin() + b * L.batch, order.begin() + std::min<size_t>(order.size(), size_t(b + 1) * L.batch));
+      const double epochF = ep - 1 + double(b) / steps;
+      const double loss = parallelStep(L.replicas, int(idx.size()), [&](int r, int first, int count) {
+        std::vector<int> part(idx.begin() + first, idx.begin() + first + count);
+        nn::Rng rng(mixSeed(mixSeed(std::uint64_t(L.seed), std::uint64_t(ep * 100000 + b)), std::uint64_t(r)));
+        return L.step(r, part, rng, epochF);
+      });
+      if (!std::isfinite(loss)) throw Error("train " + L.name + ": loss became non-finite at epoch " + std::to_string(ep));
+      nn::clipGradNorm(adam.params(), 10.0f);
+      adam.step();
+      sum += loss, ++nb;
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "\r%s  epoch %d/%d  batch %d/%d  loss %.4f  val %.4f  (%.0f s)   ", L.title.c_str(), ep, L.epochs,
+                   b + 1, steps, sum / nb, lastVal, el);
+    }
+    lastTrain = sum / nb;
+    lastVal = L.validate ? L.validate(L.val) : std::nan("");
+    if (L.extra && (ep % 5 == 0 || ep == L.epochs)) lastExtra = L.extra();
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    char line[256];
+    if (L.extraColumn.empty())
+      std::snprintf(line, sizeof line, "%d,%.6f,%.6f,%.1f\n", ep, lastTrain, lastVal, el);
+    else
+      std::snprintf(line, sizeof line, "%d,%.6f,%.6f,%.4f,%.1f\n", ep, lastTrain, lastVal, (ep % 5 == 0 || ep == L.epochs) ? lastExtra : std::nan(""), el);
+    csv += line;
+    saveCheckpoint(ckpt, master, adam, ep, csv);
+    writeFileAtomic(outDir + "/logs/" + L.name + ".csv", csv);
+    // curves from the CSV (so a resumed run plots its whole history)
+    Series tr{"train loss", {}, {}}, va{"validation loss", {}, {}};
+    size_t pos = csv.find('\n') + 1;
+    while (pos < csv.size()) {
+      const size_t e = csv.find('\n', pos);
+      double a = 0, x = 0, y = 0;
+      if (std::sscanf(csv.c_str() + pos, "%lf,%lf,%lf", &a, &x, &y) == 3) {
+        tr.x.push_back(a), tr.y.push_back(x);
+        if (std::isfinite(y)) va.x.push_back(a), va.y.push_back(y);
+      }
+      pos = e == std::string::npos ? csv.size() : e + 1;
+    }
+    writeFileAtomic(outDir + "/logs/" + L.name + ".svg", svgLinePlot(L.title, "epoch", {tr, va}, true));
+  }
+  std::fprintf(stderr, "\n");
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  nlohmann::json j;
+  j["name"] = L.name;
+  j["epochs"] = L.epochs;
+  j["train_loss"] = lastTrain;
+  j["val_loss"] = lastVal;
+  if (!L.extraColumn.empty()) j[L.extraColumn] = lastExtra;
+  j["seconds_this_run"] = seconds;
+  j["train_samples"] = L.train.size();
+  j["val_samples"] = L.val.size();
+  return j;
+}
+
+std::vector<int> limited(std::vector<int> v, int limit) {
+  if (limit > 0 && int(v.size()) > limit) v.resize(size_t(limit));
+  return v;
+}
+
+std::map<std::string, std::string> trainMeta(const Common& o, const nlohmann::json& res) {
+  return {{"dataset", fs::path(o.data).filename().string()}, {"result", res.dump()}, {"seed", std::to_string(o.seed)}};
+}
+
+// ---------------------------------------------------------------- per network
+
+template <class Net>
+std::vector<std::unique_ptr<Net>> makeReplicas(const NetConfig& c, int threads, uint64_t seed) {
+  std::vector<std::unique_ptr<Net>> v;
+  for (int i = 0; i < std::max(1, threads); ++i) v.push_back(std::make_unique<Net>(c, seed));
+  return v;
+}
+
+template <class Net>
+std::vector<nn::ParamStore*> storesOf(std::vector<std::unique_ptr<Net>>& v) {
+  std::vector<nn::ParamStore*> s;
+  for (auto& n : v) s.push_back(&n->params());
+  return s;
+}
+
+nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const TrainingData& d, const BodyModel& body) {
+  const NetConfig cfg = configOf(o);
+  BatchOptions bo;
+  bo.points = cfg.points;
+  bo.world = cfg.variant == NetVariant::Paper;
+  const std::string name = netName(kind, cfg);
+  Loop L;
+  L.name = name;
+  L.title = "train " + name;
+  L.train = limited(d.segmentIndices(Split::Train), o.limit);
+  L.val = limited(d.segmentIndices(Split::Validation), o.limit);
+  L.epochs = o.epochs > 0 ? o.epochs : (cfg.variant == NetVariant::Paper ? 20 : 40);
+  L.batch = o.batch > 0 ? o.batch : 16;
+  L.lr = o.lr > 0 ? o.lr : 1e-3f;
+  L.seed = o.seed;
+  if (L.train.empty()) throw Error("train " + name + ": the dataset has no training segments");
+  std::vector<std::unique_ptr<RouteNet>> routes;
+  std::vector<std::unique_ptr<PoseNet>> poses;
+  std::vector<std::unique_ptr<BaseNet>> bases;
+  std::unique_ptr<RouteNet> frozen;
+  const uint64_t netSeed = mixSeed(std::uint64_t(o.seed), kind == "route" ? 11 : kind == "pose" ? 12 : 13);
+  auto valSegments = [&](const std::vector<int>& idx, const std::function<double(const SegmentBatch&)>& f) {
+    double s = 0;
+    int n = 0;
+    SegmentBatch b;
+    for (size_t i = 0; i < idx.size(); i += 32) {
+      std::vector<int> part(idx.begin() + i, idx.begin() + std::min(idx.size(), i + 32));
+      makeSegmentBatch(d, part, body, bo, nullptr, b);
+      s += f(b) * b.size(), n += b.size();
+    }
+    return n ? s / n : std::nan("");
+  };
+  if (kind == "route") {
+    routes = makeReplicas<RouteNet>(cfg, o.threads, netSeed);
+    L.replicas = storesOf(routes);
+    L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
+      SegmentBatch b;
+      makeSegmentBatch(d, idx, body, bo, &rng, b);
+      nn::Tape t;
+      nn::Var loss = routeLoss(t, *routes[size_t(r)], b);
+      t.backward(loss);
+      return double(loss.value().item());
+    };
+    L.validate = [&](const std::vector<int>& idx) {
+      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(routeLoss(t, *routes[0], b).value().item()); });
+    };
+  } else if (kind == "pose") {
+    NetConfig rc = cfg;
+    rc.routeTOnly = false;
+    const std::string rpath = o.out + "/" + netName("route", rc) + ".safetensors";
+    if (!fs::exists(rpath)) throw Error("train " + name + ": needs the frozen RouteNet " + rpath + " (train route first)");
+    frozen = std::make_unique<RouteNet>(rc, 1);
+    nn::loadParams(frozen->params(), rpath);
+    poses = makeReplicas<PoseNet>(cfg, o.threads, netSeed);
+    L.replicas = storesOf(poses);
+    auto routeOf = [&](const SegmentBatch& b) { nn::Tape t; return frozen->forward(t, b).value(); };
+    L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
+      SegmentBatch b;
+      makeSegmentBatch(d, idx, body, bo, &rng, b);
+      const nn::Tensor route = routeOf(b);  // frozen: its own tape, no gradient reaches it
+      nn::Tape t;
+      nn::Var loss = poseLoss(t, *poses[size_t(r)], b, route);
+      t.backward(loss);
+      return double(loss.value().item());
+    };
+    L.validate = [&](const std::vector<int>& idx) {
+      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(poseLoss(t, *poses[0], b, routeOf(b)).value().item()); });
+    };
+  } else {
+    bases = makeReplicas<BaseNet>(cfg, o.threads, netSeed);
+    L.replicas = storesOf(bases);
+    L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
+      SegmentBatch b;
+      makeSegmentBatch(d, idx, body, bo, &rng, b);
+      nn::Tape t;
+      nn::Var loss = baseLoss(t, *bases[size_t(r)], b);
+      t.backward(loss);
+      return double(loss.value().item());
+    };
+    L.validate = [&](const std::vector<int>& idx) {
+      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(baseLoss(t, *bases[0], b).value().item()); });
+    };
+  }
+  std::fprintf(stderr, "train %s: %zu training / %zu validation segments, %d epochs, batch %d, %d thread(s), %lld parameters\n",
+               name.c_str(), L.train.size(), L.val.size(), L.epochs, L.batch, o.threads, (long long)L.replicas[0]->numel());
+  nlohmann::json res = runLoop(L, o.out, o.resume);
+  saveNet(*L.replicas[0], cfg, kind == "base" ? "base" : kind, o.out + "/" + name + ".safetensors", true, trainMeta(o, res));
+  res["out"] = o.out + "/" + name + ".safetensors";
+  return res;
+}
+
+nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel& body, const std::string& priorPath) {
+  const NetConfig cfg = configOf(o);
+  BatchOptions bo;
+  bo.points = cfg.points;
+  bo.world = cfg.variant == NetVariant::Paper;
+  const std::string name = netName("cvae", cfg);
+  Loop L;
+  L.name = name;
+  L.title = "train " + name;
+  L.train = limited(d.subgoalIndices(Split::Train), o.limit);
+  L.val = limited(d.subgoalIndices(Split::Validation), o.limit);
+  L.epochs = o.epochs > 0 ? o.epochs : 30;
+  L.batch = o.batch > 0 ? o.batch : 16;
+  L.lr = o.lr > 0 ? o.lr : 5e-4f;
+  L.seed = o.seed;
+  if (L.train.empty()) throw Error("train " + name + ": the dataset has no training sub-goals");
+  auto nets = makeReplicas<SubgoalCVAE>(cfg, o.threads, mixSeed(std::uint64_t(o.seed), 14));
+  L.replicas = storesOf(nets);
+  // Each replica owns a pose prior and a body context: backward writes their scratch.
+  std::vector<std::unique_ptr<PosePrior>> priors;
+  std::vector<std::shared_ptr<BodyOpContext>> ctx;
+  const std::vector<int> subset = cvaeVertexSubset(body, 8);
+  for (size_t r = 0; r < nets.size(); ++r) {
+    priors.push_back(std::make_unique<PosePrior>(1));
+    priors.back()->load(priorPath);
+    ctx.push_back(std::make_shared<BodyOpContext>(body, BodyOpConfig{subset, false}));
+  }
+  auto weightsAt = [&](double epoch) {
+    CvaeLossWeights w;
+    w.kl = 0.1f * float(std::min(1.0, epoch / 7.5));  // design §9: annealed over 7.5 epochs
+    return w;
+  };
+  L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double epoch) {
+    SubgoalBatch b;
+    makeSubgoalBatch(d, idx, body, bo, &rng, b);
+    nn::Tape t;
+    CvaeLossParts p = cvaeLoss(t, *nets[size_t(r)], b, *priors[size_t(r)], ctx[size_t(r)], weightsAt(epoch), rng);
+    t.backward(p.total);
+    return double(p.total.value().item());
+  };
+  L.validate = [&](const std::vector<int>& idx) {
+    double s = 0;
+    int n = 0;
+    SubgoalBatch b;
+    nn::Rng rng(7);
+    for (size_t i = 0; i < idx.size(); i += 32) {
+      std::vector<int> part(idx.begin() + i, idx.begin() + std::min(idx.size(), i + 32));
+      makeSubgoalBatch(d, part, body, bo, nullptr, b);
+      nn::Tape t;
+      CvaeLossParts p = cvaeLoss(t, *nets[0], b, *priors[0], ctx[0], weightsAt(1e9), rng);
+      s += p.total.value().item() * b.size(), n += b.size();
+    }
+    return n ? s / n : std::nan("");
+  };
+  std::fprintf(stderr, "train %s: %zu training / %zu validation sub-goals, %d epochs, batch %d, %d thread(s), %lld parameters\n",
+               name.c_str(), L.train.size(), L.val.size(), L.epochs, L.batch, o.threads, (long long)L.replicas[0]->numel());
+  nlohmann::json res = runLoop(L, o.out, o.resume);
+  saveNet(*L.replicas[0], cfg, "cvae", o.out + "/" + name + ".safetensors", true, trainMeta(o, res));
+  res["out"] = o.out + "/" + name + ".safetensors";
+  return res;
+}
+
+std::string modelsDir() {
+  const char* e = std::getenv("LONGMOTION_MODELS");
+  return e && *e ? e : "models";
+}
+
+}  // namespace
+
+int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
+  if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
+    std::printf(
+        "usage: longmotion train %s [--model paper|ours] [--data FILE] [--epochs N] [--batch B] [--lr LR]\n"
+        "              [--threads T] [--seed S] [--out DIR] [--no-scene] [--route-t-only] [--resume] [--limit N]\n"
+        "  Trains %s on the dataset FILE (default out/dataset.safetensors; `train all` builds it first\n"
+        "  when missing, from $LONGMOTION_DATA or ../shared/data). Writes DIR/<kind>_<model>[_noscene].safetensors\n"
+        "  (float16, default DIR = models), per-epoch checkpoints in DIR/checkpoints (--resume continues\n"
+        "  from them), DIR/logs/<name>.csv and .svg. `all` trains, for each model, route, pose (on the\n"
+        "  frozen route), cvae and base, the no-scene and t-only ablations of ours, and evaluates on the\n"
+        "  test subjects (DIR/logs/recon_test.md, .json). --limit N uses only N samples per split.\n",
+        kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());
+    return 0;
+  }
+  Args a(argv, {"no-scene", "route-t-only", "resume"},
+         {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior"}, "train " + kind);
+  Common o;
+  o.data = a.get("data", "out/dataset.safetensors");
+  o.out = a.get("out", modelsDir());
+  o.variant = parseNetVariant(a.get("model", "ours"), "--model");
+  o.noScene = a.has("no-scene");
+  o.routeTOnly = a.has("route-t-only");
+  o.resume = a.has("resume");
+  o.epochs = a.integer("epochs", 0, 0, 100000);
+  o.batch = a.integer("batch", 0, 0, 4096);
+  o.lr = float(a.number("lr", 0, 0, 1));
+  o.threads = a.integer("threads", 2, 1, 64);
+  o.seed = a.integer("seed", 1, 0, 1 << 30);
+  o.limit = a.integer("limit", 0, 0, 1 << 30);
+  const std::string prior = a.get("prior", modelsDir() + "/pose_prior.safetensors");
+  if (o.routeTOnly && kind != "route" && kind != "all") throw Error("--route-t-only: applies to train route only");
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!fs::exists(o.data)) {
+    if (kind != "all") throw Error(o.data + ": no such dataset (build one with `longmotion dataset build --out " + o.data + "`)");
+    std::fprintf(stderr, "train all: building the dataset %s first\n", o.data.c_str());
+    DatasetOptions dopt;
+    dopt.dataDir = defaultDataPath();
+    dopt.posePriorPath = prior;
+    DatasetResult r = buildDataset(dopt, [](int done, int total, const std::string& clip) {
+      std::fprintf(stderr, "\rdataset  %d/%d clips  %-40s", done, total, clip.c_str());
+    });
+    std::fprintf(stderr, "\n");
+    writeFileAtomic(o.data, r.bytes);
+    writeFileAtomic(o.data + ".stats.json", r.statsJson);
+  }
+  const TrainingData d = loadTrainingData(o.data);
+  const BodyModel body = buildMannequin();
+  fs::create_directories(o.out);
+  nlohmann::json results = nlohmann::json::array();
+  if (kind == "all") {
+    for (NetVariant v : {NetVariant::Ours, NetVariant::Paper}) {
+      Common c = o;
+      c.variant = v;
+      results.push_back(trainSegmentNet("route", c, d, body));
+      results.push_back(trainSegmentNet("pose", c, d, body));
+      results.push_back(trainCvae(c, d, body, prior));
+      results.push_back(trainSegmentNet("base", c, d, body));
+    }
+    Common ab = o;
+    ab.variant = NetVariant::Ours;
+    ab.noScene = true;
+    results.push_back(trainSegmentNet("route", ab, d, body));
+    results.push_back(trainSegmentNet("pose", ab, d, body));
+    ab.noScene = false;
+    ab.routeTOnly = true;
+    results.push_back(trainSegmentNet("route", ab, d, body));
+  } else if (kind == "cvae") {
+    results.push_back(trainCvae(o, d, body, prior));
+  } else {
+    results.push_back(trainSegmentNet(kind, o, d, body));
+  }
+  nlohmann::json j;
+  j["trained"] = results;
+  j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (kind == "all") {
+    std::fprintf(stderr, "train all: evaluating on the test subjects\n");
+    std::vector<std::string> ev = {"--data", o.data, "--models", o.out, "--out", o.out + "/logs"};
+    if (o.limit > 0) ev.insert(ev.end(), {"--limit", std::to_string(o.limit)});
+    evalRecon(ev);
+    j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  std::printf("%s\n", j.dump().c_str());
+  return 0;
+}
+
+}  // namespace lm::cli

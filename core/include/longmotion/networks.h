@@ -1,0 +1,158 @@
+// longmotion — the learned stages (design §1, §7, §9): SubgoalCVAE, RouteNet, PoseNet, BaseNet,
+// each in two variants:
+//
+//   paper  the reference implementation: world-frame inputs (nothing canonicalized), the
+//          "bi-LSTM" over the two steps [start, end] and one MLP head emitting all 60 frames;
+//          CVAE conditioned on (scene, t + 6D r, β). Sizes of design §9.
+//   ours   inputs canonicalized to the segment start (design §3) and a scene crop around the
+//          segment (design §5); a decoder that is temporal per frame: per-frame features
+//          (the linear interpolation of the frame, its time, for PoseNet the route) plus a
+//          conditioning vector (start, end, scene feature) → residual dilated 1-D convolutions
+//          over the 60 frames → a per-frame residual added to the linear interpolation. The CVAE
+//          is conditioned on the scene crop, β and only the floor position and heading of the
+//          body (x, z, sin h, cos h) — height, tilt and pose are generated, so a sub-goal on a
+//          seat can be decoded sitting without being told so.
+//
+// Body vectors are 65 = t 3 + 6D r 6 + p 32 (PosePrior latent) + h 24 (design §9). Segment
+// outputs are the 60 in-between frames. Route = (t, r) per frame [B, 60, 9]; pose = (p, h)
+// [B, 60, 56]. Parameter names are prefixed "route.", "pose.", "base.", "cvae.". The config is
+// stored in the safetensors metadata ("config": JSON) so a weight file rebuilds its network.
+#pragma once
+#include <memory>
+#include <string>
+
+#include "longmotion/nn/layers.h"
+#include "longmotion/training_data.h"
+
+namespace lm {
+
+enum class NetVariant { Paper, Ours };
+const char* netVariantName(NetVariant v);
+/// "paper" / "ours"; throws lm::Error naming `what` otherwise.
+NetVariant parseNetVariant(const std::string& s, const std::string& what);
+
+struct NetConfig {
+  NetVariant variant = NetVariant::Ours;
+  bool useScene = true;        ///< false: the no-scene ablation (scene feature omitted)
+  bool routeTOnly = false;     ///< RouteNet ablation: predicts t only, r is slerped
+  int points = 512;            ///< crop points fed to the PointNet
+  int channels = 128;          ///< ours: temporal channels
+  int blocks = 4;              ///< ours: residual temporal blocks (dilations 1, 2, 4, 8, …)
+  std::string toJson() const;
+  static NetConfig fromJson(const std::string& json, const std::string& what);
+};
+
+constexpr int kSegT = kSegmentFrames - 2;  ///< 60 in-between frames
+constexpr int kRouteDim = 9;
+constexpr int kPoseDimNet = kPoseLatent + 2 * kHandPca;  ///< 56
+
+/// Shared pieces: the scene feature of a batch's crop points (PointNet 3 → 64 → 128 → 256,
+/// design §9) followed by a projection; zeros-free — when useScene is false nothing is created.
+struct SceneEncoder {
+  nn::PointNetEncoder pointnet;
+  nn::Linear proj;
+  bool enabled = false;
+  int dim = 0;
+  SceneEncoder() = default;
+  SceneEncoder(nn::ParamStore& ps, const std::string& name, bool enabled, int outDim, nn::Rng& rng);
+  /// points [B, N, 3] → [B, dim] (invalid Var when disabled).
+  nn::Var operator()(nn::Tape& t, nn::Var points) const;
+};
+
+/// The temporal decoder of the `ours` variants: y[b, k] = interp-part + head(conv-stack(
+/// Linear(frameFeat[b, k]) + Linear(cond[b]))). frameFeat [B, T, F], cond [B, C] → [B, T, out].
+struct TemporalDecoder {
+  nn::Linear inFrame, inCond, head;
+  std::vector<nn::Linear> convs;  ///< kernel 5, dilation 2^i, "same" zero padding
+  int channels = 0;
+  TemporalDecoder() = default;
+  TemporalDecoder(nn::ParamStore& ps, const std::string& name, int frameDim, int condDim, int out, int channels,
+                  int blocks, nn::Rng& rng);
+  nn::Var operator()(nn::Tape& t, nn::Var frameFeat, nn::Var cond) const;
+};
+
+/// Per-frame time features [B, 60, 3] = (s, sin πs, cos πs) with s = k / 61.
+nn::Tensor timeFeatures(int batch);
+
+class RouteNet {
+ public:
+  RouteNet(const NetConfig& c, uint64_t seed);
+  /// → route [B, 60, 9] (t, raw 6D r) in the batch's frame (canonical or world).
+  nn::Var forward(nn::Tape& t, const SegmentBatch& b) const;
+  const NetConfig& config() const { return cfg_; }
+  nn::ParamStore& params() { return ps_; }
+  const nn::ParamStore& params() const { return ps_; }
+ private:
+  NetConfig cfg_;
+  nn::ParamStore ps_;
+  SceneEncoder scene_;
+  nn::BiLSTM lstm_;
+  nn::MLP head_;
+  TemporalDecoder dec_;
+};
+
+class PoseNet {
+ public:
+  PoseNet(const NetConfig& c, uint64_t seed);
+  /// route [B, 60, 9] (from RouteNet, frozen, or ground truth) → pose [B, 60, 56] (p, h).
+  nn::Var forward(nn::Tape& t, const SegmentBatch& b, nn::Var route) const;
+  const NetConfig& config() const { return cfg_; }
+  nn::ParamStore& params() { return ps_; }
+  const nn::ParamStore& params() const { return ps_; }
+ private:
+  NetConfig cfg_;
+  nn::ParamStore ps_;
+  SceneEncoder scene_;
+  nn::BiLSTM lstm_;
+  nn::Linear routeProj_;
+  nn::MLP head_;
+  TemporalDecoder dec_;
+};
+
+/// One network for route and pose: → [B, 60, 65].
+class BaseNet {
+ public:
+  BaseNet(const NetConfig& c, uint64_t seed);
+  nn::Var forward(nn::Tape& t, const SegmentBatch& b) const;
+  const NetConfig& config() const { return cfg_; }
+  nn::ParamStore& params() { return ps_; }
+  const nn::ParamStore& params() const { return ps_; }
+ private:
+  NetConfig cfg_;
+  nn::ParamStore ps_;
+  SceneEncoder scene_;
+  nn::BiLSTM lstm_;
+  nn::MLP head_;
+  TemporalDecoder dec_;
+};
+
+/// Sub-goal CVAE (design §9 sizes for both variants; they differ in the condition):
+/// condition paper = [scene 256, t + 6D r of the body 9, β 10] → 512;
+///           ours  = [scene 256, (x, z, sin h, cos h) 4, β 10] → 512.
+class SubgoalCVAE {
+ public:
+  SubgoalCVAE(const NetConfig& c, uint64_t seed);
+  /// Condition vector [B, 512] of a batch.
+  nn::Var condition(nn::Tape& t, const SubgoalBatch& b) const;
+  /// body [B, 65] + condition → (μ, log σ²) [B, 32] each.
+  void encode(nn::Tape& t, nn::Var body, nn::Var cond, nn::Var& mu, nn::Var& logvar) const;
+  /// z [B, 32] + condition → body [B, 65].
+  nn::Var decode(nn::Tape& t, nn::Var z, nn::Var cond) const;
+  const NetConfig& config() const { return cfg_; }
+  nn::ParamStore& params() { return ps_; }
+  const nn::ParamStore& params() const { return ps_; }
+ private:
+  NetConfig cfg_;
+  nn::ParamStore ps_;
+  nn::PointNetEncoder pointnet_;
+  nn::Linear condFc_, encIn_, encMu_, encLogvar_, decIn_, decOut_;
+  nn::ResBlock enc1_, enc2_, dec1_, dec2_;
+};
+
+/// Weights with the config in the metadata ("config", "kind" = route|pose|base|cvae).
+void saveNet(const nn::ParamStore& ps, const NetConfig& c, const std::string& kind, const std::string& path,
+             bool float16, const std::map<std::string, std::string>& extra = {});
+/// Reads the config of a weight file (throws lm::Error naming the file for a wrong kind).
+NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const std::string& source);
+
+}  // namespace lm

@@ -1,0 +1,130 @@
+// Shared pieces of the learned stages: variants, configs, scene encoder, temporal decoder,
+// weight files. Contract in networks.h.
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "longmotion/networks.h"
+#include "longmotion/nn/ops.h"
+#include "longmotion/nn/safetensors.h"
+
+namespace lm {
+
+using nn::Var;
+
+const char* netVariantName(NetVariant v) { return v == NetVariant::Paper ? "paper" : "ours"; }
+
+NetVariant parseNetVariant(const std::string& s, const std::string& what) {
+  if (s == "paper") return NetVariant::Paper;
+  if (s == "ours") return NetVariant::Ours;
+  throw Error(what + ": unknown model variant '" + s + "' (expected paper or ours)");
+}
+
+std::string NetConfig::toJson() const {
+  nlohmann::json j;
+  j["variant"] = netVariantName(variant);
+  j["use_scene"] = useScene;
+  j["route_t_only"] = routeTOnly;
+  j["points"] = points;
+  j["channels"] = channels;
+  j["blocks"] = blocks;
+  return j.dump();
+}
+
+NetConfig NetConfig::fromJson(const std::string& json, const std::string& what) {
+  NetConfig c;
+  try {
+    const auto j = nlohmann::json::parse(json);
+    c.variant = parseNetVariant(j.at("variant").get<std::string>(), what);
+    c.useScene = j.at("use_scene").get<bool>();
+    c.routeTOnly = j.value("route_t_only", false);
+    c.points = j.at("points").get<int>();
+    c.channels = j.at("channels").get<int>();
+    c.blocks = j.at("blocks").get<int>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(what + ": bad network config: " + e.what());
+  }
+  if (c.points < 16 || c.points > 8192 || c.channels < 8 || c.channels > 2048 || c.blocks < 1 || c.blocks > 8)
+    throw Error(what + ": network config out of range: " + json);
+  return c;
+}
+
+SceneEncoder::SceneEncoder(nn::ParamStore& ps, const std::string& name, bool on, int outDim, nn::Rng& rng)
+    : enabled(on), dim(on ? outDim : 0) {
+  if (!on) return;
+  pointnet = nn::PointNetEncoder(ps, name + ".pointnet", rng);
+  proj = nn::Linear(ps, name + ".proj", 256, outDim, rng);
+}
+
+Var SceneEncoder::operator()(nn::Tape& t, Var points) const {
+  if (!enabled) return Var();
+  return nn::leakyRelu(proj(t, pointnet(t, points)));
+}
+
+TemporalDecoder::TemporalDecoder(nn::ParamStore& ps, const std::string& name, int frameDim, int condDim, int out,
+                                 int ch, int blocks, nn::Rng& rng)
+    : channels(ch) {
+  inFrame = nn::Linear(ps, name + ".in_frame", frameDim, ch, rng);
+  inCond = nn::Linear(ps, name + ".in_cond", condDim, ch, rng);
+  for (int i = 0; i < blocks; ++i) convs.emplace_back(ps, name + ".conv" + std::to_string(i), 5 * ch, ch, rng);
+  head = nn::Linear(ps, name + ".head", ch, out, rng);
+  // Start near the linear interpolation: the head's residual is small at initialization.
+  head.weight->value.data *= 0.1f;
+  head.bias->value.data.setZero();
+}
+
+namespace {
+// y[:, k] = x[:, k + o], zero outside [0, T).
+Var shiftTime(nn::Tape& t, Var x, int o) {
+  const nn::Shape s = x.shape();
+  const int B = s[0], T = s[1], C = s[2];
+  if (o == 0) return x;
+  const int a = std::min(std::abs(o), T);
+  Var z = t.constant(nn::Tensor::zeros(nn::Shape{B, a, C}));
+  if (a == T) return z;
+  if (o > 0) return nn::concat({nn::slice(x, 1, a, T - a), z}, 1);
+  return nn::concat({z, nn::slice(x, 1, 0, T - a)}, 1);
+}
+}  // namespace
+
+Var TemporalDecoder::operator()(nn::Tape& t, Var frameFeat, Var cond) const {
+  const int B = frameFeat.shape()[0];
+  Var h = inFrame(t, frameFeat);                                   // [B, T, C]
+  Var c = nn::reshape(inCond(t, cond), nn::Shape{B, 1, channels});  // broadcast over time
+  h = nn::leakyRelu(nn::add(h, c));
+  for (size_t i = 0; i < convs.size(); ++i) {
+    const int d = 1 << int(i);
+    Var taps = nn::concat({shiftTime(t, h, -2 * d), shiftTime(t, h, -d), h, shiftTime(t, h, d), shiftTime(t, h, 2 * d)}, 2);
+    h = nn::add(h, nn::leakyRelu(convs[i](t, taps)));
+  }
+  return head(t, h);
+}
+
+nn::Tensor timeFeatures(int batch) {
+  nn::Tensor f(nn::Shape{batch, kSegT, 3});
+  for (int b = 0; b < batch; ++b)
+    for (int k = 0; k < kSegT; ++k) {
+      const float s = float(k + 1) / float(kSegT + 1);
+      float* p = f.ptr() + (size_t(b) * kSegT + k) * 3;
+      p[0] = s, p[1] = std::sin(3.14159265f * s), p[2] = std::cos(3.14159265f * s);
+    }
+  return f;
+}
+
+void saveNet(const nn::ParamStore& ps, const NetConfig& c, const std::string& kind, const std::string& path,
+             bool float16, const std::map<std::string, std::string>& extra) {
+  std::map<std::string, std::string> meta = extra;
+  meta["format"] = "longmotion-net-1";
+  meta["kind"] = kind;
+  meta["config"] = c.toJson();
+  nn::saveParams(ps, path, float16 ? nn::Dtype::F16 : nn::Dtype::F32, meta);
+}
+
+NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const std::string& source) {
+  std::map<std::string, std::string> meta;
+  nn::decodeSafetensors(bytes, source, &meta);
+  if (meta["format"] != "longmotion-net-1") throw Error(source + ": not a longmotion network file");
+  if (meta["kind"] != kind) throw Error(source + ": holds a '" + meta["kind"] + "' network, expected '" + kind + "'");
+  return NetConfig::fromJson(meta["config"], source);
+}
+
+}  // namespace lm

@@ -1,0 +1,222 @@
+// Losses, inference helpers, reconstruction metrics and data-parallel steps of the learned
+// stages. Contract in training.h.
+#include "longmotion/training.h"
+
+#include <cmath>
+#include <thread>
+
+#include "longmotion/nn/ops.h"
+#include "longmotion/rotations.h"
+
+namespace lm {
+
+using nn::Var;
+
+nn::Var routeLoss(nn::Tape& t, const RouteNet& net, const SegmentBatch& b) {
+  Var pred = net.forward(t, b);
+  Var target = nn::slice(t.constant(b.target), 2, 0, kRouteDim);
+  return nn::l1Loss(pred, target);
+}
+
+nn::Var poseLoss(nn::Tape& t, const PoseNet& net, const SegmentBatch& b, const nn::Tensor& route) {
+  Var pred = net.forward(t, b, t.constant(route));
+  Var target = nn::slice(t.constant(b.target), 2, kRouteDim, kPoseDimNet);
+  return nn::l1Loss(pred, target);
+}
+
+nn::Var baseLoss(nn::Tape& t, const BaseNet& net, const SegmentBatch& b) {
+  return nn::l1Loss(net.forward(t, b), t.constant(b.target));
+}
+
+std::vector<int> cvaeVertexSubset(const BodyModel& model, int stride) {
+  std::vector<char> on(size_t(model.numVertices()), 0);
+  for (int v = 0; v < model.numVertices(); v += std::max(1, stride)) on[size_t(v)] = 1;
+  for (const char* part : {"left_foot_sole", "right_foot_sole", "gluteus", "thighs"}) {
+    auto it = model.contactParts.find(part);
+    if (it == model.contactParts.end()) throw Error(std::string("body model has no contact part '") + part + "'");
+    for (int v : it->second) on[size_t(v)] = 1;
+  }
+  std::vector<int> out;
+  for (int v = 0; v < model.numVertices(); ++v)
+    if (on[size_t(v)]) out.push_back(v);
+  return out;
+}
+
+BodyOutput poseBodyVectors(nn::Tape& t, Var body, const PosePrior& prior, const std::shared_ptr<BodyOpContext>& ctx,
+                           Var beta) {
+  Var tr = nn::slice(body, 1, 0, 3), r6 = nn::slice(body, 1, 3, 6);
+  Var pose6 = prior.decode(t, nn::slice(body, 1, 9, kPoseLatent));
+  Var hands = nn::slice(body, 1, 9 + kPoseLatent, 2 * kHandPca);
+  return bodyPoints(t, ctx, tr, r6, pose6, hands, beta);
+}
+
+namespace {
+// Masks selecting, per batch row, the subset entries that are contact vertices.
+nn::Tensor contactMask(const BodyModel& model, const BodyOpContext& ctx, const SubgoalBatch& b) {
+  const auto& sub = ctx.subset();
+  std::vector<char> foot(size_t(model.numVertices()), 0), seat(size_t(model.numVertices()), 0);
+  for (const char* p : {"left_foot_sole", "right_foot_sole"})
+    for (int v : model.contactParts.at(p)) foot[size_t(v)] = 1;
+  for (const char* p : {"gluteus", "thighs"})
+    for (int v : model.contactParts.at(p)) seat[size_t(v)] = 1;
+  const int B = b.size(), V = int(sub.size());
+  nn::Tensor m = nn::Tensor::zeros(nn::Shape{B, V});
+  for (int i = 0; i < B; ++i) {
+    const bool seated = b.state[size_t(i)] == BodyState::Seated;
+    const bool standing = b.state[size_t(i)] == BodyState::Standing;
+    for (int k = 0; k < V; ++k) {
+      const int v = sub[size_t(k)];
+      // seated: gluteus / thighs on the seat; standing: soles on the ground; floor / lying: none
+      // (their contacts are too varied for one rule)
+      if ((standing && foot[size_t(v)]) || (seated && seat[size_t(v)])) m.ptr()[size_t(i) * V + k] = 1.f;
+    }
+  }
+  return m;
+}
+}  // namespace
+
+CvaeLossParts cvaeLoss(nn::Tape& t, const SubgoalCVAE& net, const SubgoalBatch& b, const PosePrior& prior,
+                       const std::shared_ptr<BodyOpContext>& body, const CvaeLossWeights& w, nn::Rng& rng) {
+  CvaeLossParts p;
+  const int B = b.size();
+  Var x = t.constant(b.body);
+  Var cond = net.condition(t, b);
+  Var mu, logvar;
+  net.encode(t, x, cond, mu, logvar);
+  Var z = nn::reparameterize(mu, logvar, rng);
+  Var y = net.decode(t, z, cond);
+  p.kl = nn::mean(nn::klDiagGaussian(mu, logvar));
+  auto l1 = [&](int off, int len) { return nn::l1Loss(nn::slice(y, 1, off, len), nn::slice(x, 1, off, len)); };
+  p.rec = l1(9, kPoseLatent) + nn::scale(l1(0, 3), 0.5f) + l1(3, 6) + nn::scale(l1(9 + kPoseLatent, 2 * kHandPca), 0.1f);
+  p.total = nn::scale(p.kl, w.kl) + nn::scale(p.rec, w.rec);
+  if (w.penetration > 0 || w.contact > 0) {
+    BodyOutput out = poseBodyVectors(t, y, prior, body, t.constant(b.beta));
+    Var sdf = boxSdfOp(t, out.vertices, b.boxes);                             // [B, V']
+    p.penetration = nn::scale(nn::sum(nn::relu(nn::scale(sdf, -1.f))), 1.f / float(B));
+    Var d = nn::relu(sdf);
+    Var d2 = nn::square(d);
+    Var rho = nn::mul(d2, nn::exp(nn::scale(nn::log(nn::addScalar(d2, 0.05f * 0.05f)), -1.f)));  // d² / (d² + σ²)
+    // per body: mean ρ over its active contact vertices (rows without any contribute 0)
+    nn::Tensor mask = contactMask(body->model(), *body, b);
+    for (int i = 0; i < B; ++i) {
+      const float n = mask.data.row(i).sum();
+      if (n > 0) mask.data.row(i) /= n;
+    }
+    p.contact = nn::scale(nn::sum(nn::mul(rho, t.constant(mask))), 1.f / float(B));
+    p.total = p.total + nn::scale(p.penetration, w.penetration) + nn::scale(p.contact, w.contact);
+  }
+  return p;
+}
+
+nn::Tensor predictSegments(const RouteNet& route, const PoseNet& pose, const SegmentBatch& b) {
+  nn::Tape t;
+  Var r = route.forward(t, b);
+  Var p = pose.forward(t, b, r);
+  return nn::concat({r, p}, 2).value();
+}
+
+nn::Tensor predictSegmentsBase(const BaseNet& base, const SegmentBatch& b) {
+  nn::Tape t;
+  return base.forward(t, b).value();
+}
+
+nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng* rng) {
+  nn::Tape t;
+  Var cond = net.condition(t, b);
+  nn::Tensor z = nn::Tensor::zeros(nn::Shape{b.size(), kPoseLatent});
+  if (rng) rng->fillNormal(z);
+  return net.decode(t, t.constant(z), cond).value();
+}
+
+void accumulateRecon(const BodyModel& model, const PosePrior& prior, const SegmentBatch& b, const nn::Tensor& pred,
+                     ReconMetrics& m, int vertexStride) {
+  const int B = b.size(), T = kSegT;
+  if (pred.shape != b.target.shape) throw Error("recon: prediction shape " + pred.shape.str() + " != " + b.target.shape.str());
+  BodyWorkspace ws = makeWorkspace(model);
+  const int V = model.numVertices();
+  auto pose = [&](const float* v, const float* beta, Points& joints, Points& verts) {
+    BodyParams p;
+    p.t = Eigen::Map<const Vec3>(v);
+    p.r = Eigen::Map<const Vec6>(v + 3);
+    p.pose = prior.decodePose(Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(v + 9));
+    p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(v + 9 + kPoseLatent);
+    p.beta = Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(beta);
+    bodyForward(model, p, ws, ForwardOptions{true});
+    joints = ws.joints.topRows(22);
+    verts.resize((V + vertexStride - 1) / vertexStride, 3);
+    for (int i = 0, k = 0; i < V; i += vertexStride, ++k) verts.row(k) = ws.vertices.row(i);
+  };
+  Points jp, vp, jt, vt, vpPrev, vtPrev;
+  for (int i = 0; i < B; ++i) {
+    double et = 0, er = 0, ep = 0, ej = 0, ev = 0, e2 = 0;
+    for (int k = 0; k < T; ++k) {
+      const float* a = pred.ptr() + (size_t(i) * T + k) * kBodyVec;
+      const float* g = b.target.ptr() + (size_t(i) * T + k) * kBodyVec;
+      for (int c = 0; c < 3; ++c) et += std::abs(a[c] - g[c]) / 3;
+      // compare rotations as clean 6D (Gram-Schmidt), the form the body uses
+      float ca[6], cg[6];
+      matrixToRot6d<float>(rot6dToMatrix<float>(a + 3), ca);
+      matrixToRot6d<float>(rot6dToMatrix<float>(g + 3), cg);
+      for (int c = 0; c < 6; ++c) er += std::abs(ca[c] - cg[c]) / 6;
+      for (int c = 0; c < kPoseLatent; ++c) ep += std::abs(a[9 + c] - g[9 + c]) / kPoseLatent;
+      vpPrev = vp, vtPrev = vt;
+      pose(a, b.beta.ptr() + size_t(i) * kBetas, jp, vp);
+      pose(g, b.beta.ptr() + size_t(i) * kBetas, jt, vt);
+      ej += (jp - jt).rowwise().norm().mean();
+      ev += (vp - vt).rowwise().norm().mean();
+      if (k > 0) e2 += ((vp - vpPrev) - (vt - vtPrev)).rowwise().norm().mean();
+    }
+    m.l1t += et / T, m.l1r += er / T, m.l1p += ep / T;
+    m.mpjpeMm += ej / T, m.mpvpeMm += ev / T, m.v2vMm += e2 / (T - 1);
+    m.segments++;
+  }
+}
+
+void finishRecon(ReconMetrics& m) {
+  if (m.segments == 0) return;
+  const double n = m.segments;
+  m.l1t *= 100 / n, m.l1r *= 100 / n, m.l1p *= 100 / n;
+  m.mpjpeMm *= 1000 / n, m.mpvpeMm *= 1000 / n, m.v2vMm *= 1000 / n;
+}
+
+double parallelStep(const std::vector<nn::ParamStore*>& replicas, int batch,
+                    const std::function<double(int, int, int)>& fn) {
+  const int R = std::max(1, std::min(int(replicas.size()), batch));
+  const auto& master = replicas[0]->all();
+  for (int r = 1; r < R; ++r) {
+    const auto& ps = replicas[size_t(r)]->all();
+    for (size_t i = 0; i < master.size(); ++i) ps[i]->value.data = master[i]->value.data;
+  }
+  std::vector<double> loss(static_cast<size_t>(R), 0.0);
+  std::vector<int> first(static_cast<size_t>(R)), count(static_cast<size_t>(R));
+  for (int r = 0; r < R; ++r) {
+    first[size_t(r)] = batch * r / R;
+    count[size_t(r)] = batch * (r + 1) / R - first[size_t(r)];
+  }
+  for (int r = 0; r < R; ++r) replicas[size_t(r)]->zeroGrad();
+  std::vector<std::thread> th;
+  std::vector<std::string> errors(static_cast<size_t>(R));
+  for (int r = 1; r < R; ++r)
+    th.emplace_back([&, r] {
+      try { loss[size_t(r)] = fn(r, first[size_t(r)], count[size_t(r)]); }
+      catch (const std::exception& e) { errors[size_t(r)] = e.what(); }
+    });
+  loss[0] = fn(0, first[0], count[0]);
+  for (auto& x : th) x.join();
+  for (const auto& e : errors)
+    if (!e.empty()) throw Error(e);
+  double total = 0;
+  for (int r = 0; r < R; ++r) total += loss[size_t(r)] * count[size_t(r)] / double(batch);
+  // each part's gradient is of its own mean: weight by its share
+  for (size_t i = 0; i < master.size(); ++i) {
+    if (master[i]->grad.shape != master[i]->value.shape) master[i]->grad = nn::Tensor::zeros(master[i]->value.shape);
+    master[i]->grad.data *= float(count[0]) / float(batch);
+    for (int r = 1; r < R; ++r) {
+      const auto* p = replicas[size_t(r)]->all()[i];
+      if (p->grad.shape == p->value.shape) master[i]->grad.data += p->grad.data * (float(count[size_t(r)]) / float(batch));
+    }
+  }
+  return total;
+}
+
+}  // namespace lm

@@ -1,0 +1,329 @@
+// The learned stages: box SDF values and gradients, the linear-interpolation baseline, tiny
+// training runs of RouteNet / PoseNet / BaseNet / SubgoalCVAE (both variants) that must lower
+// the loss, data-parallel gradients equal to single-replica ones, weight round trips and
+// per-seed deterministic inference. Synthetic in-memory data: no ../shared needed.
+#define BOOST_TEST_MODULE networks
+#include <boost/test/unit_test.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <Eigen/Geometry>
+
+#include "longmotion/mannequin.h"
+#include "longmotion/nn/ops.h"
+#include "longmotion/nn/safetensors.h"
+#include "longmotion/rotations.h"
+#include "longmotion/training.h"
+
+using namespace lm;
+
+namespace {
+
+const BodyModel& body() {
+  static const BodyModel m = buildMannequin();
+  return m;
+}
+
+// Walk-like synthetic segments: the pelvis moves forward with a bob, heading turns a little,
+// the latent oscillates; one floor box and a stool per recipe.
+TrainingData syntheticData(int segments, int subgoals) {
+  TrainingData d;
+  d.source = "synthetic";
+  d.pairings = 1;
+  d.points = 64;
+  nn::Rng rng(3);
+  SceneRecipe r;
+  RecipeObject floor;
+  floor.type = "floor";
+  floor.dims = Vec3(6, 0.1f, 6);
+  floor.pos = Vec3(0, -0.1f, 0);
+  RecipeObject stool;
+  stool.type = "stool";
+  stool.dims = Vec3(0.4f, 0.45f, 0.4f);
+  stool.pos = Vec3(0, 0, -0.1f);
+  r.objects = {floor, stool};
+  d.recipeBoxes.push_back(recipeBoxes(r));
+  for (int s = 0; s < segments; ++s) {
+    SegmentSample x;
+    const float speed = 0.6f + 0.1f * (s % 5), turn = 0.2f * ((s % 3) - 1), phase = 0.3f * s;
+    for (int f = 0; f < kSegmentFrames; ++f) {
+      const float u = float(f) / 30.f;
+      BodyVec b = BodyVec::Zero();
+      b[0] = 0.05f * std::sin(3 * u + phase);
+      b[1] = 0.05f * std::sin(6 * u + phase);
+      b[2] = speed * u;
+      matrixToRot6d<float>(rotationY<float>(turn * u), b.data() + 3);
+      for (int k = 0; k < kPoseLatent; ++k) b[9 + k] = 0.5f * std::sin(6 * u + phase + k);
+      x.frames.push_back(b);
+    }
+    x.beta.setZero();
+    x.split = s % 4 == 3 ? Split::Validation : Split::Train;
+    x.recipes = {0};
+    x.pointOffset = {int(d.segmentPoints.size())};
+    for (int p = 0; p < d.points * 3; ++p) d.segmentPoints.push_back(rng.uniform(-1.5f, 1.5f));
+    d.segments.push_back(x);
+  }
+  for (int g = 0; g < subgoals; ++g) {
+    SubgoalSample x;
+    x.body = BodyVec::Zero();
+    x.body[1] = g % 2 ? -0.45f : 0.f;  // half "seated" lower
+    matrixToRot6d<float>(rotationY<float>(0.3f * g), x.body.data() + 3);
+    for (int k = 0; k < kPoseLatent; ++k) x.body[9 + k] = g % 2 ? 0.8f : -0.2f;
+    x.beta.setZero();
+    x.state = g % 2 ? BodyState::Seated : BodyState::Standing;
+    x.split = g % 4 == 3 ? Split::Validation : Split::Train;
+    x.recipes = {0};
+    x.pointOffset = {int(d.subgoalPoints.size())};
+    for (int p = 0; p < d.points * 3; ++p) d.subgoalPoints.push_back(rng.uniform(-1.5f, 1.5f));
+    d.subgoals.push_back(x);
+  }
+  return d;
+}
+
+template <class F>
+std::pair<double, double> trainFew(nn::ParamStore& ps, int steps, float lr, F loss) {
+  nn::Adam adam(ps, nn::AdamOptions{lr});
+  double first = 0, last = 0;
+  const int w = std::max(1, steps / 10);  // average the first and last tenth (noisy losses)
+  for (int s = 0; s < steps; ++s) {
+    adam.zeroGrad();
+    nn::Tape t;
+    nn::Var l = loss(t);
+    t.backward(l);
+    adam.step();
+    if (s < w) first += l.value().item() / w;
+    if (s >= steps - w) last += l.value().item() / w;
+  }
+  return {first, last};
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(box_sdf_values_and_gradient) {
+  OrientedBox b;
+  b.center = Vec3(1, 0.5f, 0);
+  b.half = Vec3(0.5f, 0.5f, 0.25f);
+  b.headingDeg = 90;  // box x axis → world −z... (rotationY(90°) maps +x to −z)
+  // centre: inside by the smallest half extent
+  BOOST_TEST(boxSdf(b, b.center) == -0.25f, boost::test_tools::tolerance(1e-6f));
+  // 0.3 m above the top face
+  BOOST_TEST(boxSdf(b, Vec3(1, 1.3f, 0)) == 0.3f, boost::test_tools::tolerance(1e-5f));
+  // turned: the 0.25 half extent lies along world x now
+  BOOST_TEST(boxSdf(b, Vec3(1.35f, 0.5f, 0)) == 0.1f, boost::test_tools::tolerance(1e-5f));
+  // gradients match central differences at random points
+  nn::Rng rng(1);
+  for (int i = 0; i < 200; ++i) {
+    Vec3 p(rng.uniform(0, 2), rng.uniform(-0.5f, 1.5f), rng.uniform(-1, 1));
+    Vec3 g;
+    boxSdf(b, p, &g);
+    for (int k = 0; k < 3; ++k) {
+      Vec3 a = p, c = p;
+      a[k] += 1e-3f, c[k] -= 1e-3f;
+      const float fd = (boxSdf(b, a) - boxSdf(b, c)) / 2e-3f;
+      BOOST_TEST(std::abs(fd - g[k]) < 2e-2f);
+    }
+  }
+  // union is the min; op gradient flows per row
+  std::vector<std::vector<OrientedBox>> boxes = {{b}, {}};
+  nn::Tape t;
+  nn::Tensor pts = nn::Tensor::from(nn::Shape{2, 1, 3}, {1, 1.3f, 0, 5, 5, 5});
+  nn::Var x = t.input(pts);
+  nn::Var y = boxSdfOp(t, x, boxes);
+  t.backward(nn::sum(y));
+  BOOST_TEST(y.value().ptr()[0] == 0.3f, boost::test_tools::tolerance(1e-5f));
+  BOOST_TEST(t.grad(x).ptr()[1] == 1.f, boost::test_tools::tolerance(1e-5f));
+  BOOST_TEST(t.grad(x).ptr()[4] == 0.f);  // no boxes: no pull
+}
+
+BOOST_AUTO_TEST_CASE(recipe_boxes_match_recipe_scene) {
+  SceneRecipe r;
+  RecipeObject chair;
+  chair.type = "chair";
+  chair.dims = Vec3(0.5f, 0.45f, 0.5f);
+  chair.pos = Vec3(1, 0, 2);
+  chair.headingDeg = 30;
+  chair.backHeight = 0.4f;
+  r.objects = {chair};
+  const auto boxes = recipeBoxes(r);
+  BOOST_TEST_REQUIRE(boxes.size() == 2u);
+  const Scene s = recipeScene(r, "chair");
+  // every scene vertex lies on the surface of the union
+  for (int v = 0; v < s.vertices.rows(); ++v)
+    BOOST_TEST(std::abs(boxUnionSdf(boxes, s.vertices.row(v).transpose())) < 1e-4f);
+  BOOST_TEST(boxes[0].seat);
+  BOOST_TEST(!boxes[1].seat);
+  // the JSON form gives the same boxes
+  const auto again = recipeBoxesFromJson(recipeToJson(r));
+  BOOST_TEST((again[1].center - boxes[1].center).norm() < 1e-5f);
+}
+
+BOOST_AUTO_TEST_CASE(interpolation_endpoints_and_slerp) {
+  BodyVec a = BodyVec::Zero(), b = BodyVec::Zero();
+  matrixToRot6d<float>(rotationY<float>(0.f), a.data() + 3);
+  matrixToRot6d<float>(rotationY<float>(1.2f), b.data() + 3);
+  b[2] = 1.22f;
+  b[9] = 2.f;
+  std::vector<BodyVec> mid;
+  interpolateSegment(a, b, mid);
+  BOOST_TEST_REQUIRE(mid.size() == 60u);
+  for (int k = 1; k <= 60; ++k) {
+    const float s = k / 61.f;
+    BOOST_TEST(mid[size_t(k - 1)][2] == 1.22f * s, boost::test_tools::tolerance(1e-5f));
+    BOOST_TEST(mid[size_t(k - 1)][9] == 2.f * s, boost::test_tools::tolerance(1e-5f));
+    const float h = headingOf<float>(rot6dToMatrix<float>(mid[size_t(k - 1)].data() + 3));
+    BOOST_TEST(h == 1.2f * s, boost::test_tools::tolerance(1e-4f));  // constant angular speed
+  }
+}
+
+BOOST_AUTO_TEST_CASE(canonical_world_round_trip) {
+  BodyWorkspace ws = makeWorkspace(body());
+  const Vec3 rest = restPelvis(body(), Eigen::Matrix<float, kBetas, 1>::Zero(), ws);
+  BodyVec b = BodyVec::Random();
+  matrixToRot6d<float>(rotationY<float>(0.7f) * Eigen::AngleAxisf(0.2f, Vec3::UnitX()).toRotationMatrix(), b.data() + 3);
+  CanonicalFrame f;
+  f.origin = Vec3(2, 0, -1);
+  f.headingDeg = 130;
+  const BodyVec back = bodyVecToCanonical(bodyVecToWorld(b, f, rest), f, rest);
+  BOOST_TEST((back - b).norm() < 1e-5f);
+}
+
+BOOST_AUTO_TEST_CASE(tiny_training_lowers_the_loss) {
+  const TrainingData d = syntheticData(12, 8);
+  const auto idx = d.segmentIndices(Split::Train);
+  for (NetVariant v : {NetVariant::Ours, NetVariant::Paper}) {
+    NetConfig c;
+    c.variant = v;
+    c.points = 32;
+    c.channels = 32;
+    c.blocks = 2;
+    BatchOptions bo;
+    bo.points = 32;
+    SegmentBatch b;
+    makeSegmentBatch(d, idx, body(), bo, nullptr, b);
+    RouteNet route(c, 1);
+    auto r = trainFew(route.params(), 60, 2e-3f, [&](nn::Tape& t) { return routeLoss(t, route, b); });
+    BOOST_TEST_MESSAGE(netVariantName(v) << " route loss " << r.first << " -> " << r.second);
+    BOOST_TEST(r.second < 0.5 * r.first);
+    nn::Tape t0;
+    const nn::Tensor routeOut = route.forward(t0, b).value();
+    PoseNet pose(c, 2);
+    auto p = trainFew(pose.params(), 150, 3e-3f, [&](nn::Tape& t) { return poseLoss(t, pose, b, routeOut); });
+    BOOST_TEST_MESSAGE(netVariantName(v) << " pose loss " << p.first << " -> " << p.second);
+    BOOST_TEST(p.second < 0.75 * p.first);
+    BaseNet base(c, 3);
+    auto q = trainFew(base.params(), 150, 3e-3f, [&](nn::Tape& t) { return baseLoss(t, base, b); });
+    BOOST_TEST(q.second < 0.75 * q.first);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(ours_starts_at_linear_interpolation) {
+  // the residual head is small at initialization: the untrained net is close to the baseline
+  const TrainingData d = syntheticData(4, 0);
+  BatchOptions bo;
+  bo.points = 32;
+  SegmentBatch b;
+  makeSegmentBatch(d, {0, 1, 2, 3}, body(), bo, nullptr, b);
+  NetConfig c;
+  c.points = 32;
+  RouteNet route(c, 1);
+  nn::Tape t;
+  const nn::Tensor y = route.forward(t, b).value();
+  double dev = 0;
+  for (int i = 0; i < b.size() * kSegT; ++i)
+    for (int k = 0; k < kRouteDim; ++k) dev = std::max(dev, double(std::abs(y.data(i, k) - b.interp.data(i, k))));
+  BOOST_TEST(dev < 0.5);
+  BOOST_TEST(dev > 0.0);
+}
+
+BOOST_AUTO_TEST_CASE(cvae_training_with_body_and_scene_terms) {
+  const TrainingData d = syntheticData(0, 8);
+  const auto idx = d.subgoalIndices(Split::Train);
+  PosePrior prior(5);
+  prior.load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors");
+  auto ctx = std::make_shared<BodyOpContext>(body(), BodyOpConfig{cvaeVertexSubset(body(), 64), false});
+  for (NetVariant v : {NetVariant::Ours, NetVariant::Paper}) {
+    NetConfig c;
+    c.variant = v;
+    c.points = 32;
+    c.channels = 32;
+    SubgoalBatch b;
+    BatchOptions bo;
+    bo.points = 32;
+    makeSubgoalBatch(d, idx, body(), bo, nullptr, b);
+    SubgoalCVAE net(c, 4);
+    CvaeLossWeights w;
+    w.kl = 0.01f;
+    nn::Rng rng(9);
+    double pen0 = -1;
+    auto r = trainFew(net.params(), 60, 1e-3f, [&](nn::Tape& t) {
+      CvaeLossParts p = cvaeLoss(t, net, b, prior, ctx, w, rng);
+      if (pen0 < 0) pen0 = p.penetration.value().item();
+      BOOST_TEST(std::isfinite(p.contact.value().item()));
+      return p.total;
+    });
+    BOOST_TEST_MESSAGE(netVariantName(v) << " cvae loss " << r.first << " -> " << r.second);
+    BOOST_TEST(r.second < 0.7 * r.first);
+    // sampling is deterministic per seed and differs across seeds
+    nn::Rng s1(42), s2(42), s3(43);
+    const nn::Tensor a = sampleSubgoals(net, b, &s1), a2 = sampleSubgoals(net, b, &s2), a3 = sampleSubgoals(net, b, &s3);
+    BOOST_TEST((a.data - a2.data).cwiseAbs().maxCoeff() == 0.f);
+    BOOST_TEST((a.data - a3.data).cwiseAbs().maxCoeff() > 0.f);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(parallel_step_equals_single_replica) {
+  const TrainingData d = syntheticData(8, 0);
+  const auto idx = d.segmentIndices(Split::Train);
+  NetConfig c;
+  c.points = 32;
+  c.channels = 16;
+  c.blocks = 2;
+  BatchOptions bo;
+  bo.points = 32;
+  RouteNet a(c, 1), b1(c, 1), b2(c, 1);
+  auto lossOn = [&](RouteNet& net, int first, int count) {
+    SegmentBatch b;
+    makeSegmentBatch(d, std::vector<int>(idx.begin() + first, idx.begin() + first + count), body(), bo, nullptr, b);
+    nn::Tape t;
+    nn::Var l = routeLoss(t, net, b);
+    t.backward(l);
+    return double(l.value().item());
+  };
+  const int B = int(idx.size());
+  a.params().zeroGrad();
+  const double l1 = parallelStep({&a.params()}, B, [&](int, int f, int n) { return lossOn(a, f, n); });
+  RouteNet* nets[2] = {&b1, &b2};
+  const double l2 = parallelStep({&b1.params(), &b2.params()}, B, [&](int r, int f, int n) { return lossOn(*nets[r], f, n); });
+  BOOST_TEST(l1 == l2, boost::test_tools::tolerance(1e-5));
+  for (size_t i = 0; i < a.params().all().size(); ++i) {
+    const auto& g1 = a.params().all()[i]->grad.data;
+    const auto& g2 = b1.params().all()[i]->grad.data;
+    BOOST_TEST((g1 - g2).cwiseAbs().maxCoeff() <= 1e-5f + 1e-3f * g1.cwiseAbs().maxCoeff());
+  }
+}
+
+BOOST_AUTO_TEST_CASE(weights_round_trip) {
+  NetConfig c;
+  c.points = 32;
+  c.channels = 24;
+  c.useScene = false;
+  RouteNet a(c, 7);
+  const std::string path = std::string(LM_BINARY_DIR) + "/net_roundtrip.safetensors";
+  saveNet(a.params(), c, "route", path, false);
+  std::ifstream f(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(f)), {});
+  const NetConfig c2 = loadNetConfig(bytes, "route", path);
+  BOOST_TEST(c2.toJson() == c.toJson());
+  RouteNet b(c2, 99);
+  nn::decodeParams(b.params(), bytes, path);
+  const TrainingData d = syntheticData(2, 0);
+  BatchOptions bo;
+  bo.points = 32;
+  SegmentBatch batch;
+  makeSegmentBatch(d, {0, 1}, body(), bo, nullptr, batch);
+  nn::Tape t1, t2;
+  BOOST_TEST((a.forward(t1, batch).value().data - b.forward(t2, batch).value().data).cwiseAbs().maxCoeff() == 0.f);
+  BOOST_CHECK_THROW(loadNetConfig(bytes, "pose", path), Error);
+}
