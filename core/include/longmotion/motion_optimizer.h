@@ -33,9 +33,12 @@
 // term is a per-frame mean (normalized by frame / pair / run counts) and the contact parts are chosen
 // per frame. It compares squared ankle steps against 1.6 as here. Its VPoser prior term is computed
 // but unused (λ_prior = 0 reproduces that). Its anchors are soft (weight 1 inside the 0.5-weighted
-// motion loss); ours default to hard.
+// motion loss); ours default to hard. Its squared distances are torch.mean over x, y, z (a third
+// of our squared norms). It uses every vertex; we use the samples below.
 // Cost: collision and smoothness use a strided vertex sample (sampleVertices, ~1000), contact and
-// feet ≤ partVertices per part. Deterministic (single thread; same inputs → same bits).
+// feet ≤ partVertices per part. 181 frames (6 s) through both default stages: ≈ 1.2 s CPU single
+// thread on the development machine (decoder ≈ 0.45 s, body ≈ 0.4 s, feet contact queries ≈ 0.3 s;
+// SDF lookups are mostly skipped, see sdfSkip). Deterministic (same inputs → same bits).
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -114,7 +117,9 @@ struct MotionOptimizerResult {
   std::vector<MotionFrame> frames;      ///< optimized variables
   std::vector<BodyParams> bodies;       ///< decoded (pose = clean 6D of the decoded rotations, β set)
   std::vector<MotionEnergies> history;  ///< one entry per iteration of every stage, in order
-  MotionEnergies before, after;         ///< at the input (stage 0 weights) and at the result (last stage)
+  /// At the input (first stage's weights) and at the result (last stage's); each finds its pivot
+  /// runs from its own frames, so E_foot compares the skating of the two motions.
+  MotionEnergies before, after;
   std::vector<int> pivot;               ///< per frame of the last foot stage: 0 left, 1 right, −1 none
   double seconds = 0;                   ///< wall time of optimize()
 };
