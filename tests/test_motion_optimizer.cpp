@@ -202,6 +202,43 @@ BOOST_AUTO_TEST_CASE(floating_body_comes_down_to_contact) {
   BOOST_TEST(r.after.contact < r.before.contact);
 }
 
+BOOST_AUTO_TEST_CASE(seated_body_settles_onto_the_seat_with_gluteus_contact) {
+  // Sitting pose (hips and knees bent 90°) hovering 6 cm above a seat; feet + gluteus + thighs active.
+  BodyParams sit = standing();
+  for (int hip : {1, 2}) matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(-1.5f, 0, 0)), sit.pose.data() + 6 * (hip - 1));
+  for (int knee : {4, 5}) matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(1.5f, 0, 0)), sit.pose.data() + 6 * (knee - 1));
+  const int F = 6;
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), std::vector<BodyParams>(F, sit)));
+  const Points v0 = posedVertices(decodeMotionFrames(prior(), pb.frames, pb.beta))[0];
+  const std::vector<int>& glute = mannequin().contactParts.at("gluteus");
+  float low = 1e9f;
+  Vec3 c = Vec3::Zero();
+  for (int i : glute) low = std::min(low, v0(i, 1)), c += v0.row(i).transpose() / float(glute.size());
+  const float seat = low - 0.06f;  // seat top 6 cm below the lowest gluteus vertex
+  Scene s = boxesScene({{Vec3(c.x() - 0.3f, seat - 0.45f, c.z() - 0.25f), Vec3(c.x() + 0.3f, seat, c.z() + 0.2f)}});
+  SceneSDF sdf = buildSdf(s);
+  ContactIndex ci = buildContacts(s);
+  pb.sdf = &sdf;
+  pb.contacts = &ci;
+  auto gap = [&](const std::vector<BodyParams>& b) {
+    double g = 0;
+    for (const Points& v : posedVertices(b)) {
+      float lo = 1e9f;
+      for (int i : glute) lo = std::min(lo, v(i, 1));
+      g += (lo - seat) / F;
+    }
+    return g;
+  };
+  pb.contactParts.assign(F, kContactFeet);  // feet only: nothing pulls the gluteus to the seat
+  MotionOptimizerResult feet = optimizeMotion(pb);
+  pb.contactParts.assign(F, kContactSeated);
+  MotionOptimizerResult seated = optimizeMotion(pb);
+  BOOST_TEST_MESSAGE("gluteus gap above the seat: 0.06 -> " << gap(seated.bodies) << " (seated parts), "
+                                                            << gap(feet.bodies) << " (feet only)");
+  BOOST_TEST(std::abs(gap(seated.bodies)) < 0.025);
+  BOOST_TEST(gap(seated.bodies) < gap(feet.bodies) - 0.02);
+}
+
 BOOST_AUTO_TEST_CASE(anchors_and_contact_selection) {
   Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}});
   ContactIndex ci = buildContacts(s);
