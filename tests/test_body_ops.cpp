@@ -7,6 +7,7 @@
 #include "longmotion/body_ops.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/nn/ops.h"
+#include "longmotion/pose_prior.h"
 #include "longmotion/rotations.h"
 #include "nn_gradcheck.h"
 
@@ -270,4 +271,33 @@ BOOST_AUTO_TEST_CASE(contact_distance_gradient) {
   tol.rtol = 1e-2;
   BOOST_TEST(gc::check("contact_distance", {&X}, [&](Tape& t) { return contactDistance(t, index, t.param(X)); },
                        tol) <= 1.0);
+}
+
+BOOST_AUTO_TEST_CASE(header_example_penetration_loss) {
+  // The usage example of body_ops.h: prior latent → pose → body → SDF → penetration loss.
+  const BodyModel& model = mannequin();
+  PosePrior prior;
+  prior.load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors");
+  Scene scene = boxScene(Vec3(-0.5f, 0.0f, 0.0f), Vec3(0.5f, 1.0f, 0.6f));  // cuts the body's front half
+  SdfOptions so;
+  so.threads = 1;
+  SceneSDF sdf = SceneSDF::build(scene, so);
+  const int B = 2;
+  ParamStore ps;
+  Parameter &T = ps.add("t", Shape{B, 3}), &R = ps.add("r", Shape{B, 6}), &H = ps.add("h", Shape{B, 24}),
+            &Z = ps.add("z", Shape{B, 32});
+  for (int b = 0; b < B; ++b) R.value.data.row(b) << 1, 0, 0, 1, 0, 0;
+  Tensor betas = Tensor::zeros(Shape{B, 10});
+  auto body = std::make_shared<lm::BodyOpContext>(model, lm::BodyOpConfig{everyKth(model.numVertices(), 10), true});
+  lm::nn::Tape tape;
+  Var t = tape.param(T), r = tape.param(R), h = tape.param(H);
+  Var pose6 = prior.decode(tape, tape.param(Z));
+  lm::BodyOutput out = lm::bodyPoints(tape, body, t, r, pose6, h, tape.constant(betas));
+  Var d = lm::sdfDistance(tape, sdf, out.vertices);
+  Var loss = lm::nn::mean(lm::nn::relu(lm::nn::scale(d, -1.f)));
+  tape.backward(loss);
+  BOOST_TEST(loss.value().item() > 0.f);
+  BOOST_TEST(T.grad.ptr()[2] > 0.f);  // moving back (−z) leaves the box: dL/dt_z > 0
+  BOOST_TEST(Z.grad.data.norm() > 0.f);
+  BOOST_TEST((out.joints.shape() == Shape{B, kJoints, 3}));
 }
