@@ -1,6 +1,7 @@
 // Differentiable body and scene ops (see body_ops.h).
 #include "longmotion/body_ops.h"
 
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -55,15 +56,23 @@ class BodyPointsOp : public nn::CustomOp {
       float* o = out.ptr() + std::size_t(b) * c.pointCount() * 3;
       const int* jj = c.model().skinJoints.data();
       const float* ww = c.model().skinWeights.data();
+      // Transforms as 4×4 column-major with a zero last row: each column is one 4-float SIMD
+      // register, so y = Σ w (A p) stays in registers (a blended 3×4 went through the stack).
+      for (int j = 0; j < kJoints; ++j) {
+        A_[j].topRows<3>() = c.ws.skin[j];
+        A_[j].row(3).setZero();
+      }
       for (int i = 0; i < Vs; ++i) {
         const int v = c.subset()[i];
-        Affine34 M = ww[4 * v] * c.ws.skin[jj[4 * v]];
-        for (int k = 1; k < kMaxInfluences; ++k) {
+        const float p0 = c.rest(i, 0), p1 = c.rest(i, 1), p2 = c.rest(i, 2);
+        Eigen::Vector4f y = Eigen::Vector4f::Zero();
+        for (int k = 0; k < kMaxInfluences; ++k) {
           const float w = ww[4 * v + k];
-          if (w != 0.0f) M += w * c.ws.skin[jj[4 * v + k]];
+          if (w == 0.0f) continue;
+          const Eigen::Matrix4f& A = A_[jj[4 * v + k]];
+          y += w * (A.col(0) * p0 + A.col(1) * p1 + A.col(2) * p2 + A.col(3));
         }
-        const Vec3 y = M.leftCols<3>() * c.rest.row(i).transpose() + M.col(3) + t;
-        o[3 * i] = y[0], o[3 * i + 1] = y[1], o[3 * i + 2] = y[2];
+        o[3 * i] = y[0] + t[0], o[3 * i + 1] = y[1] + t[1], o[3 * i + 2] = y[2] + t[2];
       }
       if (c.config().joints)
         for (int j = 0; j < kJoints; ++j)
@@ -85,25 +94,26 @@ class BodyPointsOp : public nn::CustomOp {
     for (int b = 0; b < B; ++b) {
       rowForward(in, b);  // recompute the kinematics of this row (cheaper than storing B copies)
       const float* g = dOut.ptr() + std::size_t(b) * c.pointCount() * 3;
-      for (int k = 0; k < kJoints; ++k) {
-        ws.dSkinR[k].setZero();
-        ws.dSkinT[k].setZero();
-      }
+      for (int k = 0; k < kJoints; ++k) dA_[k].setZero();
       Vec3 dt = Vec3::Zero();
       // skinning, reversed (same algebra as bodyBackward's sparse path, on the subset only)
       for (int i = 0; i < Vs; ++i) {
         const int v = c.subset()[i];
         const Vec3 gv(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
         dt += gv;
-        const Eigen::RowVector3f pr = c.rest.row(i);
+        const float p0 = c.rest(i, 0), p1 = c.rest(i, 1), p2 = c.rest(i, 2);
+        const Eigen::Vector4f g4(gv[0], gv[1], gv[2], 0.0f);
         Mat3 MR = Mat3::Zero();
         for (int k = 0; k < kMaxInfluences; ++k) {
           const float w = ww[4 * v + k];
           if (w == 0.0f) continue;
           const int j = jj[4 * v + k];
-          const Vec3 wg = w * gv;
-          ws.dSkinR[j].noalias() += wg * pr;
-          ws.dSkinT[j] += wg;
+          const Eigen::Vector4f wg = w * g4;  // d(A_j) += w g [p; 1]ᵀ, one column register at a time
+          Eigen::Matrix4f& D = dA_[j];
+          D.col(0) += wg * p0;
+          D.col(1) += wg * p1;
+          D.col(2) += wg * p2;
+          D.col(3) += wg;
           if (correctives) MR += w * ws.skin[j].leftCols<3>();
         }
         if (correctives) c.dPosed.row(i) = (MR.transpose() * gv).transpose();
@@ -121,8 +131,9 @@ class BodyPointsOp : public nn::CustomOp {
       // cannot take a vertex subset (its reverse skinning walks all V vertices).
       const JointMat& J = ws.restJoints;
       for (int k = 0; k < kJoints; ++k) {
-        ws.dGlobalR[k] = ws.dSkinR[k] - ws.dSkinT[k] * J.row(k);
-        ws.dGlobalT[k] = ws.dSkinT[k];
+        const Vec3 dT = dA_[k].col(3).head<3>();
+        ws.dGlobalR[k] = dA_[k].topLeftCorner<3, 3>() - dT * J.row(k);
+        ws.dGlobalT[k] = dT;
         if (dJ) ws.dGlobalT[k] += dJ->row(k).transpose();
       }
       std::array<Mat3, kJoints> dLocalR;
@@ -204,6 +215,8 @@ class BodyPointsOp : public nn::CustomOp {
 
   std::shared_ptr<BodyOpContext> ctx_;
   bool hasBeta_;
+  std::array<Eigen::Matrix4f, kJoints> A_;   // skinning transforms of the current row (last row 0)
+  std::array<Eigen::Matrix4f, kJoints> dA_;  // their gradients (last row unused)
 };
 
 void requireRows(const Tensor& x, int B, int cols, const char* what) {
