@@ -70,7 +70,9 @@ struct BodyOutput {
 /// Poses B bodies. Inputs as in the header comment (beta may be [1,10], shared by all rows, or
 /// none = β 0). Throws lm::Error naming the input on a shape mismatch or a non-finite value.
 /// Cost per row: forward kinematics + skinning of V' vertices (forward), the same again plus the
-/// reverse pass (backward: kinematics are recomputed, not stored).
+/// reverse pass (backward: kinematics are recomputed, not stored). Mannequin, 1077 vertices +
+/// joints, 181 rows: ≈ 5.5 ms forward + backward. A model with pose correctives (SMPL-X) adds a
+/// 3×486 product per vertex and row each way.
 BodyOutput bodyPoints(nn::Tape& tape, const std::shared_ptr<BodyOpContext>& ctx, nn::Var t, nn::Var r6,
                       nn::Var pose6, nn::Var hands, nn::Var beta = nn::Var());
 

@@ -120,7 +120,7 @@ struct MotionOptimizerResult {
   /// At the input (first stage's weights) and at the result (last stage's); each finds its pivot
   /// runs from its own frames, so E_foot compares the skating of the two motions.
   MotionEnergies before, after;
-  std::vector<int> pivot;               ///< per frame of the last foot stage: 0 left, 1 right, −1 none
+  std::vector<int> pivot;               ///< per frame, found at the last stage's start: 0 left, 1 right, −1 none
   double seconds = 0;                   ///< wall time of optimize()
 };
 
