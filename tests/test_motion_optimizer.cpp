@@ -365,6 +365,13 @@ BOOST_AUTO_TEST_CASE(bad_input) {
   bad.stages[0].lr = 0;
   BOOST_CHECK_THROW(optimizeMotion(pb, bad), lm::Error);
   BOOST_CHECK_NO_THROW(optimizeMotion(pb, opt));  // no scene: only smoothness, foot, prior, input
+  for (int n : {1, 2}) {  // too short for pivots (and, at 1, for smoothness)
+    MotionProblem q = pb;
+    q.frames.resize(n);
+    MotionOptimizerResult r = optimizeMotion(q, opt);
+    BOOST_TEST(r.frames.size() == size_t(n));
+    BOOST_TEST(r.after.foot == 0.0);
+  }
 }
 
 BOOST_AUTO_TEST_CASE(timing_six_seconds) {
