@@ -236,15 +236,15 @@ int benchBody(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int demo(const std::vector<std::string>& argv) {
+int inspectPoses(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
-        "usage: longmotion demo [--out FILE.glb] [--beta b0,...]\n"
-        "  The main job. Until the scene synthesis lands it writes the default body: rest pose and\n"
-        "  sample poses side by side, plus one animated body cycling through them (default out/body.glb).\n");
+        "usage: longmotion inspect poses [--out FILE.glb] [--beta b0,...]\n"
+        "  The default body in its rest pose and sample poses side by side, plus one animated body\n"
+        "  cycling through them (default out/body.glb).\n");
     return 0;
   }
-  Args a(argv, {}, {"out", "beta"}, "demo");
+  Args a(argv, {}, {"out", "beta"}, "inspect poses");
   const std::string out = a.get("out", "out/body.glb");
   const Beta beta = parseBeta(a);
   const BodyModel model = buildMannequin();
@@ -273,7 +273,7 @@ int demo(const std::vector<std::string>& argv) {
   }
   content.bodies.push_back(makeGlbBody(model, beta, anim, 30.0f, "animated"));
   writeGlb(out, content);
-  std::printf("demo: default body (%s, %d vertices, stature %.3f m): %zu sample poses + %zu-frame animation -> %s\n",
+  std::printf("inspect poses: default body (%s, %d vertices, stature %.3f m): %zu sample poses + %zu-frame animation -> %s\n",
               model.name.c_str(), model.numVertices(), stature(model, beta), poses.size(), anim.size(), out.c_str());
   return 0;
 }

@@ -26,6 +26,8 @@ int evalRecon(const std::vector<std::string>& args);
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
 int demo(const std::vector<std::string>& args);
+int synthesizeCmd(const std::vector<std::string>& args);
+int inspectPoses(const std::vector<std::string>& args);
 }  // namespace lm::cli
 
 namespace {
@@ -41,6 +43,7 @@ const std::vector<Entry>& inspectTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::inspectBody, "the body model: sizes, stature, closedness, contacts; --out GLB"},
       {"bvh", lm::cli::inspectBvh, "a BVH clip retargeted onto the default body: fidelity metrics; --out GLB"},
+      {"poses", lm::cli::inspectPoses, "the default body in rest and sample poses + a short animation; --out GLB"},
       {"scene", lm::cli::inspectScene, "a scene file or --room SEED: bounds, SDF, walkable area, seats, beds; --png, --out"},
   };
   return t;
@@ -99,7 +102,8 @@ int eval(const std::vector<std::string>& a) { return dispatch("eval", evalTable(
 
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
-      {"demo", lm::cli::demo, "the main job: writes out/body.glb (default body, rest + sample poses)"},
+      {"demo", lm::cli::demo, "the main job: a person walks across a generated room and sits on the sofa -> out/demo.glb"},
+      {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},

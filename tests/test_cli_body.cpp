@@ -66,17 +66,17 @@ BOOST_AUTO_TEST_CASE(inspect_body_writes_a_valid_glb) {
   BOOST_TEST(std::system(cmd.c_str()) == 0, slurp(log));
 }
 
-BOOST_AUTO_TEST_CASE(demo_writes_the_default_body) {
+BOOST_AUTO_TEST_CASE(inspect_poses_writes_the_default_body) {
   const std::string out = tmp("demo.glb");
   std::filesystem::remove(out);
-  Result r = run("demo --out '" + out + "'");
+  Result r = run("inspect poses --out '" + out + "'");
   BOOST_REQUIRE(r.code == 0);
-  BOOST_TEST(r.out.find("demo:") != std::string::npos);
+  BOOST_TEST(r.out.find("inspect poses:") != std::string::npos);
   BOOST_TEST(slurp(out).substr(0, 4) == "glTF");
 }
 
 BOOST_AUTO_TEST_CASE(help_everywhere) {
-  for (const char* a : {"--help", "inspect --help", "inspect body --help", "bench --help", "bench body --help", "demo --help"}) {
+  for (const char* a : {"--help", "inspect --help", "inspect body --help", "bench --help", "bench body --help", "demo --help", "synthesize --help", "inspect poses --help"}) {
     Result r = run(a);
     BOOST_TEST(r.code == 0, a);
     BOOST_TEST(r.out.find("usage") != std::string::npos, a);

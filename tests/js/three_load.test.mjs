@@ -12,11 +12,11 @@ const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..')
 const cli = process.env.LONGMOTION_CLI ?? path.join(root, 'build/longmotion');
 const three = path.join(root, 'web/node_modules/three');
 
-test('demo GLB loads in three.js with skinned bodies and an animation', async () => {
+test('sample-poses GLB loads in three.js with skinned bodies and an animation', async () => {
   const { GLTFLoader } = await import(path.join(three, 'examples/jsm/loaders/GLTFLoader.js'));
   const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-three-'));
   const out = path.join(dir, 'body.glb');
-  execFileSync(cli, ['demo', '--out', out]);
+  execFileSync(cli, ['inspect', 'poses', '--out', out]);
   const bytes = readFileSync(out);
   const ab = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
   const gltf = await new GLTFLoader().parseAsync(ab, '');

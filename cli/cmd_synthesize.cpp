@@ -1,0 +1,245 @@
+// `longmotion synthesize` and `longmotion demo`: the whole method on a scene file or a generated
+// room; GLB (scene + animated body + gray sub-goal bodies), motion JSON, AMASS npz, BVH, top-view
+// PNG; a summary (or --json) with the in-scene scores and per-stage timings.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "longmotion/mannequin.h"
+#include "longmotion/motion_export.h"
+#include "longmotion/room_generator.h"
+#include "longmotion/synthesizer.h"
+
+namespace lm::cli {
+
+namespace {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+std::string modelsDir(const Args& a) {
+  const char* e = std::getenv("LONGMOTION_MODELS");
+  return a.get("models", e && *e ? e : "models");
+}
+
+double r4(double x) { return std::round(x * 1e4) / 1e4; }
+
+// "x,z[,heading]" → position (+ heading)
+void parsePoint(const Args& a, const std::string& key, Eigen::Vector2f& p, std::optional<float>* heading) {
+  const std::vector<float> v = a.floats(key, heading ? 3 : 2);
+  if (v.size() < 2) throw Error("--" + key + ": expected x,z" + std::string(heading ? "[,heading_deg]" : ""));
+  p = Eigen::Vector2f(v[0], v[1]);
+  if (heading && v.size() == 3) *heading = v[2];
+}
+
+std::vector<Eigen::Vector2f> parseVia(const std::string& s) {
+  std::vector<Eigen::Vector2f> out;
+  size_t pos = 0;
+  while (pos < s.size()) {
+    size_t e = s.find(';', pos);
+    if (e == std::string::npos) e = s.size();
+    const std::string item = s.substr(pos, e - pos);
+    float x = 0, z = 0;
+    char extra = 0;
+    if (std::sscanf(item.c_str(), " %f , %f %c", &x, &z, &extra) != 2 || !std::isfinite(x) || !std::isfinite(z))
+      throw Error("--via: '" + item + "' is not x,z (points are separated by ';')");
+    out.emplace_back(x, z);
+    pos = e + 1;
+  }
+  return out;
+}
+
+struct Outputs {
+  std::string glb, motionJson, npz, bvh, png;
+  bool subgoals = true;
+};
+
+json runAndWrite(const Scene& sceneIn, const std::string& sceneName, SynthesisRequest rq, const std::string& models,
+                 NetVariant variant, const Outputs& out, bool quiet) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const BodyModel body = buildMannequin();
+  const double bodySeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const SynthesisModels m = SynthesisModels::load(models, variant);
+  const auto t1 = std::chrono::steady_clock::now();
+  const PreparedScene ps = prepareScene(sceneIn);
+  const double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  std::string lastStage;
+  const SynthesisResult res = synthesize(m, ps, body, rq, [&](const std::string& stage, double f) {
+    if (quiet) return;
+    const int w = 30, n = int(std::lround(f * w));
+    std::fprintf(stderr, "\rsynthesize [%s%s] %3d%%  %-16s", std::string(size_t(n), '#').c_str(), std::string(size_t(w - n), '.').c_str(),
+                 int(std::lround(100 * f)), stage.c_str());
+    lastStage = stage;
+  });
+  if (!quiet) std::fprintf(stderr, "\n");
+  const SynthesisScores sc = scoreSynthesis(body, ps, rq, res);
+  if (!out.glb.empty()) {
+    MotionGlbOptions go;
+    go.scene = &ps.scene;
+    if (out.subgoals) go.subgoalFrames = res.subgoalFrames;
+    writeMotionGlb(out.glb, body, res.motion, go);
+  }
+  json j;
+  j["scene"] = sceneName;
+  j["action"] = endActionName(rq.action);
+  j["frames"] = res.motion.numFrames();
+  j["seconds"] = r4(res.motion.seconds());
+  j["segments"] = int(res.subgoalFrames.size()) - 1;
+  j["route_length_m"] = r4(res.path.length);
+  j["non_collision"] = r4(sc.nonCollision);
+  j["contact"] = r4(sc.contact);
+  j["penetration_mean"] = r4(sc.penetrationMean);
+  j["penetration_max"] = r4(sc.penetrationMax);
+  j["foot_skate_mps"] = r4(sc.footSkateMps);
+  j["jerk_mps3"] = r4(sc.jerk);
+  j["goal_err_m"] = r4(sc.goalErrM);
+  if (res.sit) {
+    j["sit_success"] = sc.sitSuccess;
+    j["sit_gluteus_sdf_m"] = r4(sc.sitGluteusSdf);
+  }
+  if (rq.optimize) {
+    j["energy_before"] = {{"collision", res.before.collision}, {"foot", res.before.foot}, {"contact", res.before.contact}, {"smooth", res.before.smooth}};
+    j["energy_after"] = {{"collision", res.after.collision}, {"foot", res.after.foot}, {"contact", res.after.contact}, {"smooth", res.after.smooth}};
+  }
+  j["timings_s"] = {{"body", r4(bodySeconds)}, {"scene_prep", r4(prepSeconds)}, {"sdf", r4(ps.sdfSeconds)}, {"contact_index", r4(ps.contactSeconds)},
+                    {"walkable", r4(ps.walkSeconds)}, {"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)},
+                    {"segments", r4(res.seconds.segments)}, {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
+  j["model"] = netVariantName(variant);
+  if (!out.motionJson.empty()) {
+    MotionDocument doc;
+    doc.motion = res.motion;
+    doc.body = "longmotion mannequin";
+    doc.subgoalFrames = res.subgoalFrames;
+    doc.metrics = j;
+    writeMotionJson(out.motionJson, doc);
+  }
+  if (!out.npz.empty()) writeAmassNpz(out.npz, body, res.motion);
+  if (!out.bvh.empty()) writeMotionBvh(out.bvh, body, res.motion);
+  if (!out.png.empty()) writePng(out.png, renderSynthesisTopView(ps, res));
+  json files = json::object();
+  for (auto [k, v] : {std::pair<const char*, std::string>{"glb", out.glb}, {"json", out.motionJson}, {"npz", out.npz}, {"bvh", out.bvh}, {"png", out.png}})
+    if (!v.empty()) files[k] = v;
+  j["files"] = files;
+  return j;
+}
+
+void printSummary(const json& j) {
+  std::printf("%s: %d frames (%.1f s, %d segments, route %.2f m) in %s, action %s\n", "synthesize", j["frames"].get<int>(),
+              j["seconds"].get<double>(), j["segments"].get<int>(), j["route_length_m"].get<double>(), j["scene"].get<std::string>().c_str(),
+              j["action"].get<std::string>().c_str());
+  std::printf("  non-collision %.4f  contact %.3f  penetration mean %.4f max %.4f  foot skate %.3f m/s  goal error %.3f m",
+              j["non_collision"].get<double>(), j["contact"].get<double>(), j["penetration_mean"].get<double>(),
+              j["penetration_max"].get<double>(), j["foot_skate_mps"].get<double>(), j["goal_err_m"].get<double>());
+  if (j.contains("sit_success")) std::printf("  sit %s", j["sit_success"].get<bool>() ? "yes" : "no");
+  std::printf("\n  time: scene %.2f s, synthesis %.2f s (sub-goals %.2f, segments %.2f, optimize %.2f)\n",
+              j["timings_s"]["scene_prep"].get<double>(), j["timings_s"]["synthesize"].get<double>(), j["timings_s"]["subgoals"].get<double>(),
+              j["timings_s"]["segments"].get<double>(), j["timings_s"]["optimize"].get<double>());
+  for (auto& [k, v] : j["files"].items()) std::printf("  wrote %s\n", v.get<std::string>().c_str());
+}
+
+}  // namespace
+
+int synthesizeCmd(const std::vector<std::string>& argv) {
+  if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
+    std::printf(
+        "usage: longmotion synthesize (--scene FILE [--up y|z] [--scale S] | --room SEED) --start x,z[,heading_deg]\n"
+        "         --end x,z[,heading_deg] [--via \"x,z;x,z\"] [--action walk|sit|lie] [--beta b0,...] [--seed N]\n"
+        "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
+        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--interp] [--json]\n"
+        "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
+        "  sub-goal bodies from the CVAE; 2-second segments from RouteNet + PoseNet; optimized against\n"
+        "  the scene) and, with --action sit, sits on the seat nearest to end. Headings in degrees about\n"
+        "  +Y, 0 = facing +Z, 90 = facing +X. Generated rooms use parametric furniture (reproducible\n"
+        "  on a fresh clone). --interp replaces the networks by linear interpolation (baseline).\n"
+        "  Prints a summary, or with --json: frames, seconds, non_collision, contact, penetration_mean,\n"
+        "  penetration_max, foot_skate_mps, goal_err_m, sit_success, per-stage timings.\n");
+    return 0;
+  }
+  Args a(argv, {"json", "no-optimize", "interp", "no-subgoals"},
+         {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
+          "models", "model", "candidates"},
+         "synthesize");
+  if (a.has("scene") == a.has("room")) throw Error("synthesize: give exactly one of --scene FILE or --room SEED");
+  if (!a.has("start") || !a.has("end")) throw Error("synthesize: --start x,z and --end x,z are required");
+  SynthesisRequest rq;
+  parsePoint(a, "start", rq.start, &rq.startHeadingDeg);
+  parsePoint(a, "end", rq.end, &rq.endHeadingDeg);
+  if (a.has("via")) rq.via = parseVia(a.get("via"));
+  rq.action = parseEndAction(a.get("action", "walk"), "--action");
+  if (a.has("beta")) {
+    const auto b = a.floats("beta", kBetas);
+    for (size_t i = 0; i < b.size(); ++i) rq.beta[int(i)] = b[i];
+  }
+  rq.seed = std::uint64_t(a.number("seed", 1, 0, 9.007e15));
+  rq.candidates = a.integer("candidates", 6, 1, 64);
+  rq.optimize = !a.has("no-optimize");
+  rq.useNetworks = !a.has("interp");
+  Scene scene;
+  std::string name;
+  if (a.has("scene")) {
+    ImportOptions io;
+    const std::string up = a.get("up", "y");
+    if (up != "y" && up != "z") throw Error("--up: '" + up + "' must be y or z");
+    io.up = up[0];
+    io.scale = float(a.number("scale", 1, 1e-4, 1e4));
+    name = a.get("scene");
+    scene = loadScene(name, io);
+  } else {
+    RoomOptions ro;
+    ro.seed = std::uint64_t(a.number("room", 1, 0, 9.007e15));
+    scene = generateRoom(ro).scene;
+    name = "room " + a.get("room");
+  }
+  Outputs out;
+  out.glb = a.get("out", "out/motion.glb");
+  out.motionJson = a.get("motion-json", "");
+  out.npz = a.get("npz", "");
+  out.bvh = a.get("bvh", "");
+  out.png = a.get("png", "");
+  out.subgoals = !a.has("no-subgoals");
+  const json j = runAndWrite(scene, name, rq, modelsDir(a), parseNetVariant(a.get("model", "ours"), "--model"), out, a.has("json"));
+  if (a.has("json")) std::printf("%s\n", j.dump().c_str());
+  else printSummary(j);
+  return 0;
+}
+
+int demo(const std::vector<std::string>& argv) {
+  if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
+    std::printf(
+        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--models DIR] [--json]\n"
+        "  The main job: in a fixed generated room (seed 7, parametric furniture) the default body walks\n"
+        "  from the door across the room around the furniture and sits on the sofa, with the committed\n"
+        "  weights. Writes out/demo.glb (room + animated body + gray sub-goal bodies) and\n"
+        "  out/demo_topview.png (route and path), and prints the summary.\n");
+    return 0;
+  }
+  Args a(argv, {"json"}, {"out", "png", "models"}, "demo");
+  RoomOptions ro;
+  ro.seed = 7;
+  const GeneratedRoom room = generateRoom(ro);
+  // start just inside the door; the sofa (else any seat) is the goal
+  const Affordance* seat = nullptr;
+  for (const SceneObject& o : room.scene.objects)
+    for (const Affordance& af : o.affordances)
+      if (af.kind == Affordance::Kind::Seat && (!seat || o.category == "sofa")) seat = &af;
+  if (!seat) throw Error("demo: the demo room has no seat");
+  SynthesisRequest rq;
+  rq.start = Eigen::Vector2f(room.targets[0].x(), room.targets[0].z());
+  rq.end = Eigen::Vector2f(seat->center.x(), seat->center.z());
+  rq.action = EndAction::Sit;
+  rq.seed = 1;
+  Outputs out;
+  out.glb = a.get("out", "out/demo.glb");
+  out.png = a.get("png", "out/demo_topview.png");
+  json j = runAndWrite(room.scene, "demo room (seed 7)", rq, modelsDir(a), NetVariant::Ours, out, a.has("json"));
+  if (a.has("json")) std::printf("%s\n", j.dump().c_str());
+  else {
+    std::printf("demo: ");
+    printSummary(j);
+  }
+  return 0;
+}
+
+}  // namespace lm::cli

@@ -1,0 +1,139 @@
+// longmotion — LongTermSynthesizer: the whole method end to end (design §1, §10; issue 7).
+//
+//   request → scene preparation (SDF, contact KD-tree, walkable map) → planned route and
+//   sub-goals (planner.h; beyond the paper, which needed every sub-goal typed in) → CVAE bodies
+//   at the sub-goals (best of K samples by collision and contact) → 2-second segments between
+//   consecutive bodies (RouteNet + PoseNet, batched) → one chained sequence → MotionOptimizer
+//   (two stages, sub-goal bodies anchored) → a Motion at 30 fps.
+//
+// Everything runs on the calling thread with explicit seeds: same scene, request, models and
+// build → same bits. Nothing is global: models and prepared scenes are values the caller owns
+// and may reuse across requests (the web page keeps one of each).
+#pragma once
+#include <array>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "longmotion/motion_optimizer.h"
+#include "longmotion/networks.h"
+#include "longmotion/planner.h"
+#include "longmotion/pose_prior.h"
+#include "longmotion/retarget.h"
+#include "longmotion/scene.h"
+#include "longmotion/walkable_map.h"
+
+namespace lm {
+
+/// Scene + everything derived from it that synthesis queries.
+struct PreparedScene {
+  Scene scene;
+  SceneSDF sdf;
+  ContactIndex contacts;
+  WalkableMap walk;
+  double sdfSeconds = 0, contactSeconds = 0, walkSeconds = 0;
+};
+struct PrepareOptions {
+  float voxel = 0.02f;        ///< SDF voxel (m)
+  float contactSpacing = 0.02f;
+  float bodyRadius = 0.2f;    ///< walkable-map clearance
+  int threads = 2;
+};
+/// Builds the SDF, the contact index and the walkable map. Throws lm::Error naming the scene when
+/// it is empty or too large for the SDF budget.
+PreparedScene prepareScene(Scene scene, const PrepareOptions& o = {});
+
+/// The learned stages and the pose prior, loaded once.
+struct SynthesisModels {
+  std::unique_ptr<PosePrior> prior;
+  std::unique_ptr<RouteNet> route;
+  std::unique_ptr<PoseNet> pose;
+  std::unique_ptr<SubgoalCVAE> cvae;
+  std::string source;
+  /// Loads pose_prior, route_<v>, pose_<v>, cvae_<v> .safetensors from dir (v = ours or paper).
+  static SynthesisModels load(const std::string& dir, NetVariant v = NetVariant::Ours);
+  /// Same from file bytes (WebAssembly: fetched by the page). Errors name `source`.
+  static SynthesisModels fromBytes(const std::string& prior, const std::string& route, const std::string& pose,
+                                   const std::string& cvae, const std::string& source);
+};
+
+enum class EndAction { Walk, Sit, Lie };
+const char* endActionName(EndAction a);
+/// "walk" / "sit" / "lie"; throws lm::Error naming `what` otherwise.
+EndAction parseEndAction(const std::string& s, const std::string& what);
+
+struct SynthesisRequest {
+  Eigen::Vector2f start = Eigen::Vector2f::Zero();   ///< floor (x, z)
+  std::optional<float> startHeadingDeg;              ///< none: along the route
+  Eigen::Vector2f end = Eigen::Vector2f::Zero();     ///< floor (x, z); for sit: near the seat to use
+  std::optional<float> endHeadingDeg;                ///< walk only; none: along the arrival
+  std::vector<Eigen::Vector2f> via;                  ///< optional points the route passes through
+  EndAction action = EndAction::Walk;
+  Eigen::Matrix<float, kBetas, 1> beta = Eigen::Matrix<float, kBetas, 1>::Zero();
+  std::uint64_t seed = 1;
+  int candidates = 6;             ///< CVAE samples per sub-goal; the best by collision + contact is kept
+  bool optimize = true;           ///< run the MotionOptimizer
+  bool useNetworks = true;        ///< false: linear interpolation between the sub-goal bodies (baseline)
+  MotionOptimizerOptions optimizer;
+  SubgoalOptions spacing;         ///< sub-goal spacing along the route
+  int maxSegments = 60;           ///< refuse longer requests (each segment is 2 s)
+};
+
+/// Checks ranges and finiteness; throws lm::Error "request: <field> <reason>".
+void validateRequest(const SynthesisRequest& r);
+
+struct StageTimes {
+  double plan = 0, subgoals = 0, segments = 0, optimize = 0, total = 0;
+};
+
+struct SynthesisResult {
+  Motion motion;                        ///< 30 fps, β of the request
+  std::vector<int> subgoalFrames;       ///< frame index of every sub-goal body
+  std::vector<BodyParams> subgoalBodies;
+  PlannedPath path;                     ///< planned floor route (start → end, via points)
+  std::vector<std::uint32_t> contactParts;  ///< per frame, as given to the optimizer
+  MotionEnergies before, after;         ///< optimizer energies (zero when not optimized)
+  std::vector<MotionEnergies> history;
+  std::optional<SitTarget> sit;         ///< the seat used (sit)
+  StageTimes seconds;
+};
+
+/// progress(stage name, fraction 0..1 of the whole request).
+using SynthesisProgress = std::function<void(const std::string& stage, double fraction)>;
+
+/// Runs the request. Errors (lm::Error, one line): invalid request; start / end / via not
+/// walkable or not reachable (planner's message); sit without a seat near `end`; lie with
+/// weights that have no lying data; a route needing more than maxSegments segments.
+SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& scene, const BodyModel& body,
+                           const SynthesisRequest& request, const SynthesisProgress& progress = {});
+
+/// Nearest seat affordance to a floor point (within maxDistance m of its centre on the floor);
+/// nullptr when none.
+const Affordance* nearestSeat(const Scene& scene, const Eigen::Vector2f& p, float maxDistance = 1.5f);
+
+}  // namespace lm
+
+namespace lm {
+
+/// The in-scene scores of a synthesized motion (design §8; definitions in docs/metrics.md).
+struct SynthesisScores {
+  double nonCollision = 0, contact = 0, penetrationMean = 0, penetrationMax = 0;
+  double footSkateMps = 0, jerk = 0, goalErrM = 0;
+  bool sitSuccess = false;  ///< only meaningful when the request sat
+  double sitGluteusSdf = 0;
+};
+/// Poses every frame and scores it against the prepared scene; the goal is the request's end
+/// (the seated point for sit).
+SynthesisScores scoreSynthesis(const BodyModel& body, const PreparedScene& scene, const SynthesisRequest& request,
+                               const SynthesisResult& result);
+
+}  // namespace lm
+
+#include "longmotion/png_write.h"
+namespace lm {
+/// Top view of the scene (scene_topview.h) with the planned route (blue), the pelvis trajectory
+/// (red), sub-goal positions (black dots) and the start (green) / end (magenta).
+RgbImage renderSynthesisTopView(const PreparedScene& scene, const SynthesisResult& result, float pxPerMetre = 60.0f);
+}  // namespace lm
