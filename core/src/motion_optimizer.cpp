@@ -23,6 +23,7 @@ using nn::Var;
 
 constexpr int kVars = 3 + 6 + kPoseLatent + 2 * kHandPca;  // 65
 constexpr int kLeftAnkle = 7, kRightAnkle = 8;
+constexpr float kPriorSlope = 0.2f;  // PosePrior's LeakyReLU (pose_prior.h)
 constexpr const char* kPartNames[kContactPartCount] = {"left_foot_sole", "right_foot_sole", "gluteus", "back",
                                                        "thighs", "left_hand", "right_hand"};
 
@@ -52,10 +53,12 @@ class Engine {
     const nn::ParamStore& ps = pb.prior->params();
     for (int k = 0; k < 3; ++k) {
       const std::string n = "pose_prior.dec" + std::to_string(k + 1);
-      decW_[k] = ps.find(n + ".weight") ? ps.find(n + ".weight")->value : Tensor();
-      decB_[k] = ps.find(n + ".bias") ? ps.find(n + ".bias")->value : Tensor();
-      if (!ps.find(n + ".weight") || !ps.find(n + ".bias")) throw Error("optimizeMotion: pose prior lacks " + n);
+      const nn::Parameter *w = ps.find(n + ".weight"), *b = ps.find(n + ".bias");
+      if (!w || !b) throw Error("optimizeMotion: pose prior lacks " + n);
+      decW_[k] = w->value;
+      decB_[k] = b->value;
     }
+    checkDecoder();
     beta_ = Tensor(Shape{1, kBetas});
     for (int k = 0; k < kBetas; ++k) beta_.ptr()[k] = pb.beta[k];
     T_.value = Tensor(Shape{F_, 3});
@@ -85,22 +88,32 @@ class Engine {
       for (int a = 0; a < 2 * kHandPca; ++a) H_.value.ptr()[2 * kHandPca * f + a] = fr[f].h[a];
     }
   }
-  std::vector<MotionFrame> getFrames(const nn::Parameter* T, const nn::Parameter* R, const nn::Parameter* Z,
-                                     const nn::Parameter* H) const {
+  std::vector<MotionFrame> framesOf(const Tensor& T, const Tensor& R, const Tensor& Z, const Tensor& H) const {
     std::vector<MotionFrame> fr(F_);
     for (int f = 0; f < F_; ++f) {
-      for (int a = 0; a < 3; ++a) fr[f].t[a] = T->value.ptr()[3 * f + a];
-      for (int a = 0; a < 6; ++a) fr[f].r[a] = R->value.ptr()[6 * f + a];
-      for (int a = 0; a < kPoseLatent; ++a) fr[f].p[a] = Z->value.ptr()[kPoseLatent * f + a];
-      for (int a = 0; a < 2 * kHandPca; ++a) fr[f].h[a] = H->value.ptr()[2 * kHandPca * f + a];
+      for (int a = 0; a < 3; ++a) fr[f].t[a] = T.ptr()[3 * f + a];
+      for (int a = 0; a < 6; ++a) fr[f].r[a] = R.ptr()[6 * f + a];
+      for (int a = 0; a < kPoseLatent; ++a) fr[f].p[a] = Z.ptr()[kPoseLatent * f + a];
+      for (int a = 0; a < 2 * kHandPca; ++a) fr[f].h[a] = H.ptr()[2 * kHandPca * f + a];
     }
     return fr;
   }
-  std::vector<MotionFrame> frames_() const { return getFrames(&T_, &R_, &Z_, &H_); }
-  std::vector<MotionFrame> gradients() const {
-    nn::Parameter t, r, z, h;
-    t.value = T_.grad, r.value = R_.grad, z.value = Z_.grad, h.value = H_.grad;
-    return getFrames(&t, &r, &z, &h);
+  std::vector<MotionFrame> current() const { return framesOf(T_.value, R_.value, Z_.value, H_.value); }
+  std::vector<MotionFrame> gradients() const { return framesOf(T_.grad, R_.grad, Z_.grad, H_.grad); }
+
+  /// The decoder of forward() (constant weights) must match PosePrior::decode; checked on one
+  /// row so an architecture change there fails loudly instead of optimizing another pose.
+  void checkDecoder() {
+    nn::Tape t;
+    Tensor z(Shape{1, kPoseLatent});
+    for (int k = 0; k < kPoseLatent; ++k) z.ptr()[k] = pb_.frames[0].p[k];
+    Var ref = pb_.prior->decode(t, t.constant(z)), x = t.constant(z);
+    for (int k = 0; k < 3; ++k) {
+      x = nn::linear(x, t.constant(decW_[k]), t.constant(decB_[k]));
+      if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
+    }
+    if (x.shape() != ref.shape() || !((x.value().data - ref.value().data).cwiseAbs().maxCoeff() <= 1e-4f))
+      throw Error("optimizeMotion: the pose prior's decoder is not the 3-layer LeakyReLU(0.2) MLP this optimizer mirrors");
   }
 
   /// Poses the current variables onto a fresh tape (values in X_).
@@ -110,7 +123,7 @@ class Engine {
     Var x = z;
     for (int k = 0; k < 3; ++k) {  // PosePrior's decoder (pose_prior.h) with constant weights: no weight gradients
       x = nn::linear(x, tape_.constant(decW_[k]), tape_.constant(decB_[k]));
-      if (k < 2) x = nn::leakyRelu(x, 0.2f);
+      if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
     }
     BodyOutput o = bodyPoints(tape_, ctx_, tape_.param(T_), tape_.param(R_), x, tape_.param(H_), tape_.constant(beta_));
     X_ = o.points;
@@ -172,8 +185,10 @@ class Engine {
   /// left in the parameters' grad (zeroed first).
   MotionEnergies evaluate(const MotionStage& st, bool wantGrad, bool newPivots, int iteration = 0) {
     forward();
-    if (newPivots) findPivots();
-    if (newPivots) nearestValid_ = false;
+    if (newPivots) {  // a new stage (or a one-off evaluation): new runs, fresh contact queries
+      findPivots();
+      nearestValid_ = false;
+    }
     MotionEnergies e;
     Tensor& dX = dX_;
     if (wantGrad) {
@@ -488,7 +503,7 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
     }
     if (!res.history.empty() && int(s) == int(options.stages.size()) - 1) res.pivot = eng.pivot();
   }
-  res.frames = eng.frames_();
+  res.frames = eng.current();
   res.after = eng.evaluate(options.stages.back(), false, true);  // pivots of the result itself
   res.after.stage = int(options.stages.size()) - 1;
   res.after.iteration = options.stages.back().iterations;
