@@ -98,6 +98,54 @@ BOOST_AUTO_TEST_CASE(sit_clip_states_windows_and_seat_fit) {
   }
 }
 
+BOOST_AUTO_TEST_CASE(floor_cleanup_bends_rigid_toes_and_lifts_what_stays_under_the_floor) {
+  const Motion before = load("daz_friendly/07_05.bvh");  // Daz skeleton: no toe joint
+  BodyWorkspace ws = makeWorkspace(model());
+  auto lowest = [&](const BodyParams& p) {
+    bodyForward(model(), p, ws);
+    return ws.vertices.col(1).minCoeff();
+  };
+  float worst = 0;
+  for (const BodyParams& p : before.frames) worst = std::min(worst, lowest(p));
+  BOOST_TEST(worst < -0.03f);  // rigid toes pitch into the floor at toe-off
+  Motion m = before;
+  const FloorCleanup fc = cleanFloorContact(model(), m);
+  BOOST_TEST(fc.toeFrames > 10);
+  BOOST_TEST(fc.maxLiftM < 0.05);
+  int untouched = 0;
+  for (int f = 0; f < m.numFrames(); ++f) {
+    BOOST_TEST(lowest(m.frames[f]) >= -0.0051f);
+    const BodyParams &a = before.frames[f], &b = m.frames[f];
+    // Only the two toe joints (body joints 10, 11 = pose slots 9, 10) and the height change.
+    for (int j = 0; j < kBodyJoints; ++j)
+      if (j != 9 && j != 10) BOOST_TEST((a.pose.segment<6>(6 * j) == b.pose.segment<6>(6 * j)));
+    BOOST_TEST((a.r == b.r));
+    BOOST_TEST(a.t.x() == b.t.x());
+    BOOST_TEST(b.t.y() >= a.t.y());
+    untouched += a.pose == b.pose && a.t == b.t;
+  }
+  BOOST_TEST(untouched > m.numFrames() / 3);  // frames with the feet above the floor stay bit-identical
+  Motion again = before;
+  cleanFloorContact(model(), again);
+  for (int f = 0; f < m.numFrames(); ++f) BOOST_TEST((again.frames[f].pose == m.frames[f].pose && again.frames[f].t == m.frames[f].t));
+}
+
+BOOST_AUTO_TEST_CASE(settling_frames_are_not_seated_and_every_seated_frame_touches_the_seat) {
+  // 75_17 dips 5 cm below its resting gluteus height while landing on the seat and before
+  // rising; those frames move faster than 0.2 m/s and are not Seated, so one seat top fits.
+  const Motion m = load("mb_friendly/75_17.bvh");
+  const MotionTrack tr = analyzeMotion(model(), m, "75_17");
+  std::vector<char> walk(m.numFrames(), 0);
+  for (const char* type : {"bench", "stool"}) {
+    const SceneRecipe r = pairScene(model(), m, tr, type, 4);
+    const PairingMetrics pm = measurePairing(model(), m, tr, recipeScene(r, "75_17"), walk, 1);
+    BOOST_TEST(pm.seatedFrames > 40);
+    BOOST_TEST(pm.seatedFramesInContact == pm.seatedFrames, type);
+    BOOST_TEST(pm.gluteusDistMaxM <= 0.03, type);
+    BOOST_TEST(pm.seatedPenetrationMax <= 0.02, type);
+  }
+}
+
 BOOST_AUTO_TEST_CASE(walk_clip_windows_and_clear_pairing) {
   const Motion m = load("daz_friendly/05_01.bvh");
   const MotionTrack tr = analyzeMotion(model(), m, "05_01");

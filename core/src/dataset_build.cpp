@@ -47,6 +47,7 @@ struct VariantOut {
   std::vector<PairingMetrics> metrics;
   std::vector<SceneRecipe> recipeObjs;
   int seatedFrames = 0;  // in the motion
+  FloorCleanup floor;    // of the source clip (set on the unmirrored variant)
   std::vector<char> classFrames[kSegmentClasses];
 };
 
@@ -209,10 +210,12 @@ DatasetResult buildDataset(const DatasetOptions& o, void (*progress)(int, int, c
         RetargetOptions ro;
         Motion m = retargetBvh(clip, model, ro, nullptr, clips[c].file);
         trimBelowFloor(model, m);
+        const FloorCleanup fc = cleanFloorContact(model, m);
         for (int mi = 0; mi < nv; ++mi) {
           Motion mm = mi ? mirrorMotion(m) : m;
           out[c].push_back(buildVariant(model, prior, clips[c], mm, c, mi, o));
         }
+        out[c].front().floor = fc;
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(mu);
         if (firstError.empty()) firstError = e.what();
@@ -247,6 +250,8 @@ DatasetResult buildDataset(const DatasetOptions& o, void (*progress)(int, int, c
   std::map<std::string, int> seatTypes;
   int platforms = 0, distractors = 0, seatsPlaced = 0;
   double seatedSourceSeconds = 0;
+  FloorCleanup floorTot;
+  long sourceFrames = 0;
   for (size_t c = 0; c < clips.size(); ++c) {
     const std::string sp = splitName(clips[c].split);
     nlohmann::json cj;
@@ -308,6 +313,13 @@ DatasetResult buildDataset(const DatasetOptions& o, void (*progress)(int, int, c
       for (int s : v.subgoalState) sgStats[sp][bodyStateName(BodyState(s))].count++;
       if (!v.mirrored) {
         cj["frames"] = v.frames;
+        cj["toe_bent_frames"] = v.floor.toeFrames;
+        cj["lifted_frames"] = v.floor.liftedFrames;
+        cj["max_lift_m"] = v.floor.maxLiftM;
+        floorTot.toeFrames += v.floor.toeFrames;
+        floorTot.liftedFrames += v.floor.liftedFrames;
+        floorTot.maxLiftM = std::max(floorTot.maxLiftM, v.floor.maxLiftM);
+        sourceFrames += v.frames;
         splitSourceSeconds[sp] += (v.frames - 1) / 30.0;
         seatedSourceSeconds += v.seatedFrames / 30.0;
         for (int cl = 0; cl < kSegmentClasses; ++cl) {
@@ -367,6 +379,11 @@ DatasetResult buildDataset(const DatasetOptions& o, void (*progress)(int, int, c
   pj["walk_penetration_above_floor_mean"] = tot.walkFrames ? wfSum / tot.walkFrames : 0.0;
   pj["walk_penetration_above_floor_max"] = tot.walkFurniturePenetrationMax;
   st["pairing"] = pj;
+  // cleanFloorContact over the source clips (before mirroring)
+  st["floor_cleanup"] = {{"source_frames", sourceFrames},
+                         {"toe_bent_frames", floorTot.toeFrames},
+                         {"lifted_frames", floorTot.liftedFrames},
+                         {"max_lift_m", floorTot.maxLiftM}};
   nlohmann::json acc;
   acc["gluteus_within_3cm_all_seated_frames"] = tot.seatedFrames == tot.seatedFramesInContact;
   acc["seated_penetration_2cm_max_le_0.02"] = tot.seatedPenetrationMax <= 0.02;

@@ -101,7 +101,10 @@ MotionTrack analyzeMotion(const BodyModel& model, const Motion& motion, const st
     BodyState s = BodyState::Standing;
     if (y < 0.35f && tr.trunkTiltDeg[f] > 60.f) s = BodyState::Lying;
     else if (y < 0.45f * hs && (tr.kneeMinY[f] < 0.15f || tr.gluteusMinY[f] < 0.15f)) s = BodyState::Floor;
-    else if (y < 0.82f * hs && tr.thighTiltDeg[f] < 45.f && tr.gluteusMinY[f] > 0.2f && speed < 0.35f)
+    // Seated means resting on the seat: a pelvis still moving faster than 0.2 m/s is settling
+    // down or already rising (75_17, 14_31: the gluteus dips or hovers 3–5 cm off its resting
+    // height at 0.2–0.35 m/s), which no single seat top can fit.
+    else if (y < 0.82f * hs && tr.thighTiltDeg[f] < 45.f && tr.gluteusMinY[f] > 0.2f && speed < 0.2f)
       s = BodyState::Seated;
     raw[f] = s;
   }
@@ -122,6 +125,73 @@ MotionTrack analyzeMotion(const BodyModel& model, const Motion& motion, const st
   }
   tr.state = st;
   return tr;
+}
+
+FloorCleanup cleanFloorContact(const BodyModel& model, Motion& motion) {
+  FloorCleanup out;
+  const int n = motion.numFrames();
+  if (n == 0) return out;
+  constexpr float kMaxBend = 60.f / kDeg, kTolerance = 0.005f;
+  // Vertices that follow each toe joint (weight ≥ 0.5): the ones a toe bend lifts.
+  std::vector<int> toe[2];
+  for (int v = 0; v < model.numVertices(); ++v)
+    for (int k = 0; k < kMaxInfluences; ++k)
+      for (int s = 0; s < 2; ++s)
+        if (model.skinJoints(v, k) == 10 + s && model.skinWeights(v, k) >= 0.5f) toe[s].push_back(v);
+  BodyWorkspace ws = makeWorkspace(model);
+  std::vector<float> deficit(n, 0.f);
+  for (int f = 0; f < n; ++f) {
+    BodyParams& p = motion.frames[f];
+    bodyForward(model, p, ws);
+    bool bent = false;
+    for (int s = 0; s < 2; ++s) {
+      if (toe[s].empty() || minY(ws.vertices, toe[s]) >= 0.f) continue;
+      // Toes up = negative rotation about the toe's own lateral (local x) axis; the lowest toe
+      // vertex rises monotonically over this range: bisect for y = 0.
+      float* x = p.pose.data() + 6 * (10 + s - 1);
+      const Mat3 R0 = rot6dToMatrix<float>(x);
+      auto lowest = [&](float a) {
+        matrixToRot6d<float>(Mat3(R0 * Eigen::AngleAxisf(-a, Vec3::UnitX()).toRotationMatrix()), x);
+        bodyForward(model, p, ws);
+        return minY(ws.vertices, toe[s]);
+      };
+      float lo = 0.f, hi = kMaxBend;
+      if (lowest(hi) < 0.f) lo = hi;
+      for (int it = 0; it < 10 && lo < hi; ++it) {
+        const float mid = 0.5f * (lo + hi);
+        (lowest(mid) < 0.f ? lo : hi) = mid;
+      }
+      lowest(hi);
+      bent = true;
+    }
+    out.toeFrames += bent;
+    deficit[f] = std::max(0.f, -ws.vertices.col(1).minCoeff() - kTolerance);
+  }
+  // Residual: lift the body where anything is still more than the tolerance under the floor.
+  // Max filter (±3 frames) then Gaussian (σ = 2 frames) so a lift fades in and out instead of
+  // jumping, and never less than the frame's own deficit.
+  std::vector<float> wide(n), lift(n);
+  for (int f = 0; f < n; ++f) {
+    float m = 0;
+    for (int o = -3; o <= 3; ++o) m = std::max(m, deficit[std::clamp(f + o, 0, n - 1)]);
+    wide[f] = m;
+  }
+  for (int f = 0; f < n; ++f) {
+    double acc = 0, w = 0;
+    for (int o = -4; o <= 4; ++o) {
+      const double g = std::exp(-0.125 * o * o);
+      acc += g * wide[std::clamp(f + o, 0, n - 1)];
+      w += g;
+    }
+    lift[f] = std::max(deficit[f], float(acc / w));
+  }
+  for (int f = 0; f < n; ++f)
+    if (lift[f] > 0.f) {
+      motion.frames[f].t.y() += lift[f];
+      ++out.liftedFrames;
+      out.maxLiftM = std::max(out.maxLiftM, double(lift[f]));
+    }
+  return out;
 }
 
 std::vector<SegmentWindow> segmentWindows(const MotionTrack& track, const std::string& category, int stride,

@@ -153,95 +153,131 @@ SceneRecipe pairScene(const BodyModel& model, const Motion& motion, const Motion
   Grid blocked = occ.dilated(int(std::ceil(opts.clearance / kCell)));
 
   std::vector<RecipeObject> furniture;
-  // Seats under every seated run of ≥ 0.5 s.
+  // Seats. Seated runs of ≥ 0.5 s whose mean pelvis positions lie within 0.35 m of each other
+  // sat on one object (14_31 sits on the same stepstool twice, turned 60° apart): one seat per
+  // such group, fitted to all of its runs (two overlapping seats would each cut into the body
+  // sitting on the other).
+  struct Run { int a, b; Vec3 c; };
+  std::vector<std::vector<Run>> groups;
   const int minSeat = int(std::lround(0.5 * motion.fps));
-  for (int i = 0; i < n;) {
+  for (int i = 0; i < n && !seatType.empty();) {
     int j = i;
     while (j < n && track.state[j] == track.state[i]) ++j;
-    if (track.state[i] == BodyState::Seated && j - i >= minSeat && !seatType.empty()) {
-      const float hs = circularMeanDeg(track.headingDeg, i, j);
+    if (track.state[i] == BodyState::Seated && j - i >= minSeat) {
       Vec3 c = Vec3::Zero();
       for (int k = i; k < j; ++k) c += track.pelvis[k];
       c /= float(j - i);
       c.y() = 0;
-      std::vector<float> gy(track.gluteusMinY.begin() + i, track.gluteusMinY.begin() + j);
-      std::nth_element(gy.begin(), gy.begin() + gy.size() / 2, gy.end());
-      // Seat top: the median seated gluteus height, lowered to the 5th percentile of the gluteus
-      // height over the frames around the run whose pelvis is over the seat (the body often
-      // drops lower while sitting down or standing up than while seated).
-      float H = gy[gy.size() / 2];
-      {
-        std::vector<float> near;
-        const int ext = int(motion.fps * 1.5f);
-        for (int k = std::max(0, i - ext); k < std::min(n, j + ext); ++k) {
-          Vec3 d = track.pelvis[k] - c;
-          if (std::hypot(d.x(), d.z()) < 0.12f && track.pelvis[k].y() < 0.9f * track.standingPelvisY)
-            near.push_back(track.gluteusMinY[k]);
-        }
-        if (!near.empty()) {
-          std::sort(near.begin(), near.end());
-          H = std::min(H, near[near.size() / 20]);
-        }
-      }
-      H += rng.range(-0.005f, 0.005f);
-      SeatSize sz = seatSize(seatType, rng);
-      const Mat3 Rt = rotationY<float>(-hs / kDeg);
-      // Conflicting vertices (below the top, within the width): histogram of local z. Search
-      // front edge, then depth, then width (narrower seats for motions that pass beside it).
-      const float zlo = -1.5f, bin = 0.01f;
-      const int nb = 300;
-      std::vector<int> hist(nb + 1);
-      float bestF = 0.10f, bestD = sz.d, bestW = sz.w;
-      int bestCount = 1 << 30;
-      bool found = false;
-      const float minW = seatType == "sofa" ? 1.0f : seatType == "bench" ? 0.7f : sz.w;
-      for (float w = sz.w; w >= minW - 1e-4f && !found; w -= 0.15f) {
-        std::fill(hist.begin(), hist.end(), 0);
-        for (const Points& v : frames)
-          for (int q = 0; q < v.rows(); ++q) {
-            if (v(q, 1) >= H - 0.01f) continue;
-            Vec3 l = Rt * (Vec3(v.row(q).transpose()) - c);
-            if (std::abs(l.x()) > w / 2) continue;
-            int bb = int(std::floor((l.z() - zlo) / bin));
-            if (bb >= 0 && bb < nb) hist[bb + 1]++;
-          }
-        for (int bb = 1; bb <= nb; ++bb) hist[bb] += hist[bb - 1];
-        auto count = [&](float z0, float z1) {
-          int b0 = std::clamp(int(std::floor((z0 - zlo) / bin)), 0, nb), b1 = std::clamp(int(std::ceil((z1 - zlo) / bin)), 0, nb);
-          return hist[b1] - hist[b0];
-        };
-        for (float d = sz.d; d >= 0.30f - 1e-4f && !found; d -= 0.02f)
-          for (float zf = 0.14f; zf >= -0.04f - 1e-4f; zf -= 0.01f) {
-            int k = count(zf - d, zf);
-            if (k < bestCount) { bestCount = k; bestF = zf; bestD = d; bestW = w; }
-            if (k <= 20) { found = true; break; }
-          }
-      }
-      sz.w = bestW;
-      RecipeObject seat;
-      seat.type = seatType;
-      seat.dims = Vec3(sz.w, std::max(0.05f, H), bestD);
-      seat.headingDeg = hs;
-      Vec3 cz = rotationY<float>(hs / kDeg) * Vec3(0, 0, bestF - bestD / 2);
-      seat.pos = Vec3(c.x() + cz.x(), 0.f, c.z() + cz.z());
-      // Backrest slab behind the seat when it clears the body.
-      if (sz.back > 0) {
-        int hits = 0;
-        const float zb = bestF - bestD;
-        for (const Points& v : frames)
-          for (int q = 0; q < v.rows(); ++q) {
-            Vec3 l = Rt * (Vec3(v.row(q).transpose()) - c);
-            if (std::abs(l.x()) <= sz.w / 2 && l.z() >= zb - 0.08f && l.z() <= zb && l.y() >= H && l.y() <= H + sz.back)
-              ++hits;
-          }
-        seat.backHeight = hits <= 5 ? sz.back : 0.f;
-      }
-      bool overlaps = false;
-      for (const RecipeObject& o : furniture)
-        if ((o.pos - seat.pos).norm() < 0.3f) overlaps = true;
-      if (!overlaps) furniture.push_back(seat);
+      bool joined = false;
+      for (auto& g : groups)
+        if (!joined && (g.front().c - c).norm() < 0.35f) { g.push_back({i, j, c}); joined = true; }
+      if (!joined) groups.push_back({{i, j, c}});
     }
     i = j;
+  }
+  const int ext = int(motion.fps * 1.5f);
+  for (const auto& g : groups) {
+    // Heading of the longest run; centre and resting gluteus heights over all runs.
+    const Run* longest = &g.front();
+    for (const Run& r : g)
+      if (r.b - r.a > longest->b - longest->a) longest = &r;
+    const float hs = circularMeanDeg(track.headingDeg, longest->a, longest->b);
+    Vec3 c = Vec3::Zero();
+    std::vector<float> gy;
+    for (const Run& r : g)
+      for (int k = r.a; k < r.b; ++k) {
+        c += track.pelvis[k];
+        gy.push_back(track.gluteusMinY[k]);
+      }
+    c /= float(gy.size());
+    c.y() = 0;
+    std::sort(gy.begin(), gy.end());
+    // Frames around the runs (±1.5 s): sitting down and standing up.
+    std::vector<char> around(n, 0);
+    for (const Run& r : g)
+      for (int k = std::max(0, r.a - ext); k < std::min(n, r.b + ext); ++k) around[k] = 1;
+    // Seat top: the median resting gluteus height, lowered to the 5th percentile of the gluteus
+    // height over the frames around the runs whose pelvis is over the seat (the body dips lower
+    // while sitting down or standing up than while seated), but never more than 2 cm below the
+    // highest resting gluteus (jitter included): no seated frame hovers more than 2 cm above
+    // the top, and the dips sink into it instead (≤ ~3 cm, like a cushion).
+    float H = gy[gy.size() / 2];
+    {
+      std::vector<float> near;
+      for (int k = 0; k < n; ++k) {
+        if (!around[k]) continue;
+        Vec3 d = track.pelvis[k] - c;
+        if (std::hypot(d.x(), d.z()) < 0.12f && track.pelvis[k].y() < 0.9f * track.standingPelvisY)
+          near.push_back(track.gluteusMinY[k]);
+      }
+      if (!near.empty()) {
+        std::sort(near.begin(), near.end());
+        H = std::min(H, near[near.size() / 20]);
+      }
+    }
+    H = std::max(H + rng.range(-0.005f, 0.005f), gy.back() - 0.02f);
+    SeatSize sz = seatSize(seatType, rng);
+    const Mat3 Rt = rotationY<float>(-hs / kDeg);
+    // Conflicting vertices (below the top, within the width): histogram of local z. Search
+    // front edge, then depth, then width (narrower seats for motions that pass beside it).
+    // Around the runs a vertex conflicts only 3 cm below the top (the accepted sit-down dips).
+    const float zlo = -1.5f, bin = 0.01f;
+    const int nb = 300;
+    std::vector<int> hist(nb + 1);
+    float bestF = 0.10f, bestD = sz.d, bestW = sz.w;
+    int bestCount = 1 << 30;
+    bool found = false;
+    // Down to a single seat's width: a sofa or bench end in the way of the feet while the body
+    // walks up to it at another heading (14_31's second sit) is narrowed like any other seat.
+    const float minW = std::min(sz.w, 0.40f);
+    for (float w = sz.w; w >= minW - 1e-4f && !found; w -= 0.15f) {
+      std::fill(hist.begin(), hist.end(), 0);
+      for (size_t fi = 0; fi < frames.size(); ++fi) {
+        const Points& v = frames[fi];
+        const float below = H - (around[fi * step] ? 0.03f : 0.01f);
+        for (int q = 0; q < v.rows(); ++q) {
+          if (v(q, 1) >= below) continue;
+          Vec3 l = Rt * (Vec3(v.row(q).transpose()) - c);
+          if (std::abs(l.x()) > w / 2) continue;
+          int bb = int(std::floor((l.z() - zlo) / bin));
+          if (bb >= 0 && bb < nb) hist[bb + 1]++;
+        }
+      }
+      for (int bb = 1; bb <= nb; ++bb) hist[bb] += hist[bb - 1];
+      auto count = [&](float z0, float z1) {
+        int b0 = std::clamp(int(std::floor((z0 - zlo) / bin)), 0, nb), b1 = std::clamp(int(std::ceil((z1 - zlo) / bin)), 0, nb);
+        return hist[b1] - hist[b0];
+      };
+      for (float d = sz.d; d >= 0.30f - 1e-4f && !found; d -= 0.02f)
+        for (float zf = 0.14f; zf >= -0.04f - 1e-4f; zf -= 0.01f) {
+          int k = count(zf - d, zf);
+          if (k < bestCount) { bestCount = k; bestF = zf; bestD = d; bestW = w; }
+          if (k <= 20) { found = true; break; }
+        }
+    }
+    sz.w = bestW;
+    RecipeObject seat;
+    seat.type = seatType;
+    seat.dims = Vec3(sz.w, std::max(0.05f, H), bestD);
+    seat.headingDeg = hs;
+    Vec3 cz = rotationY<float>(hs / kDeg) * Vec3(0, 0, bestF - bestD / 2);
+    seat.pos = Vec3(c.x() + cz.x(), 0.f, c.z() + cz.z());
+    // Backrest slab behind the seat when it clears the body.
+    if (sz.back > 0) {
+      int hits = 0;
+      const float zb = bestF - bestD;
+      for (const Points& v : frames)
+        for (int q = 0; q < v.rows(); ++q) {
+          Vec3 l = Rt * (Vec3(v.row(q).transpose()) - c);
+          if (std::abs(l.x()) <= sz.w / 2 && l.z() >= zb - 0.08f && l.z() <= zb && l.y() >= H && l.y() <= H + sz.back)
+            ++hits;
+        }
+      seat.backHeight = hits <= 5 ? sz.back : 0.f;
+    }
+    bool overlaps = false;
+    for (const RecipeObject& o : furniture)
+      if ((o.pos - seat.pos).norm() < 0.3f) overlaps = true;
+    if (!overlaps) furniture.push_back(seat);
   }
   // Platforms under raised, still feet (not while seated).
   for (int side = 0; side < 2; ++side) {

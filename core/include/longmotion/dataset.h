@@ -58,9 +58,30 @@ struct MotionTrack {
 ///   Floor   pelvis < 0.45 · standing height and a knee joint or the gluteus < 0.15 m (kneeling,
 ///           sitting on the ground), not lying;
 ///   Seated  pelvis < 0.82 · standing height, thighs within 45° of level, gluteus > 0.2 m above
-///           the floor, pelvis speed < 0.35 m/s;
+///           the floor, pelvis speed < 0.2 m/s (resting: a body still settling down or already
+///           rising is not seated yet);
 ///   Standing otherwise. Throws lm::Error naming `what` for an empty motion.
 MotionTrack analyzeMotion(const BodyModel& model, const Motion& motion, const std::string& what);
+
+/// Floor clean-up of a retargeted clip, before analysis and pairing (the pairing puts a rigid
+/// floor at y = 0 under every clip). Two steps:
+///  1. toes: skeletons without a toe joint (the Daz convention) or with stiff toes carry the
+///     foot rigid through toe-off, so our toes pitch 3–5 cm into the floor while the heel rises.
+///     At each frame and foot whose toe vertices (toe-joint weight ≥ 0.5) lie below y = 0, the
+///     toe joint is bent up about its own lateral axis just enough that they touch the floor
+///     (at most 60°), as a foot bends at the ball;
+///  2. lift: where any vertex is still more than 5 mm under the floor (clip starts where the
+///     retargeting's contact interpolation has no earlier contact, kneeling and floor clips),
+///     the body is raised by the excess, max-filtered (±3 frames) and Gaussian-smoothed
+///     (σ = 2 frames) so it fades in and out, never below a frame's own excess.
+/// Frames farther than the lift's fade (7 frames) from any frame that needs either are left
+/// bit-identical. Deterministic.
+struct FloorCleanup {
+  int toeFrames = 0;     ///< frames with a toe bent
+  int liftedFrames = 0;  ///< frames raised
+  double maxLiftM = 0;   ///< largest raise (m)
+};
+FloorCleanup cleanFloorContact(const BodyModel& model, Motion& motion);
 
 struct SegmentWindow {
   int start = 0;                 ///< first frame; the window is [start, start + 61]
@@ -116,15 +137,19 @@ struct PairingOptions {
   int distractorsMin = 1, distractorsMax = 4;
 };
 
-/// Fits a recipe to a clip. Deterministic in (track, motion, seed, seatType). Seats: for each
-/// Seated run ≥ 0.5 s, a `seatType` block turned to the mean seated heading, its top at the
-/// median per-frame lowest gluteus height (lowered to the 5th percentile of it over the frames
-/// ±1.5 s around the run whose pelvis is over the seat), its front edge pulled back, then its depth and width
-/// (sofa, bench) reduced until ≤ 20 body vertices (over all frames) below the top lie inside it. Platforms: under each foot stance (≥ 10
-/// frames, sole > 0.08 m, foot still) at the sole height, dropped when
-/// > 20 body vertices (over all frames) below its top lie inside it. Floor slab and four walls around the
-/// swept floor region + clearance + a random margin; 1–4 distractors placed at random, rejected
-/// when they touch the dilated swept region or each other.
+/// Fits a recipe to a clip. Deterministic in (track, motion, seed, seatType).
+/// Seats: Seated runs ≥ 0.5 s whose mean pelvis positions lie within 0.35 m of each other sat on
+/// one object and get one seat. Per group, a `seatType` block turned to the longest run's mean
+/// heading; its top at the median resting (Seated) gluteus height, lowered to the 5th percentile
+/// of the gluteus height over the frames ±1.5 s around the runs whose pelvis is over the seat,
+/// but never more than 2 cm (jitter included) below the highest resting gluteus, so no Seated
+/// frame's gluteus hovers more than 2 cm above the top; then its front edge pulled back, its depth
+/// and its width (down to 0.40 m) reduced until ≤ 20 body vertices (over all frames; within
+/// ±1.5 s of the runs only those > 3 cm below the top, the sit-down dips) lie inside it.
+/// Platforms: under each foot stance (≥ 10 frames, sole > 0.08 m, foot still) at the sole
+/// height, dropped when > 20 body vertices (over all frames) below its top lie inside it.
+/// Floor slab and four walls around the swept floor region + clearance + a random margin; 1–4
+/// distractors placed at random, rejected when they touch the dilated swept region or each other.
 SceneRecipe pairScene(const BodyModel& model, const Motion& motion, const MotionTrack& track,
                       const std::string& seatType, std::uint64_t seed, const PairingOptions& opts = {});
 
@@ -181,6 +206,8 @@ struct DatasetResult {
 ///   subgoals.body [G, 65] (in the crop frame), subgoals.beta [G, 10], subgoals.frame [G, 4],
 ///   subgoals.info [G, 5] (clip, mirrored, frame, state, split), subgoals.recipe [G, K],
 ///   subgoals.points [G, K, P, 3].
+/// Every clip gets cleanFloorContact after retargeting (before mirroring); the stats report its
+/// totals ("floor_cleanup") and each clip's counts ("clips").
 /// Metadata: "format" = "longmotion-dataset-1", "options", "clips", "recipes" (JSON arrays),
 /// "classes", "states", "stats". progress(done, total, clip) is called per clip (may be null).
 /// Same options → same bytes. Throws lm::Error naming the input for a missing data folder,
