@@ -1,0 +1,134 @@
+// The JS package (wasm/index.mjs): a full default synthesis in a generated room, compared with the
+// native CLI on the same request and seed (joints within 1e-4 m, same metrics).
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync, mkdtempSync } from 'node:fs';
+import { execFile } from 'node:child_process';
+import path from 'node:path';
+import os from 'node:os';
+
+import { create } from '../index.mjs';
+import { cli, modelsDir, noWeights, defaultRoom, defaultRequest, defaultCliArgs } from './common.mjs';
+
+let lm;
+before(async () => { if (!noWeights) lm = await create(); });
+after(() => lm && lm.dispose());
+
+function runCli(args) {
+  return new Promise((resolve, reject) => {
+    execFile(cli, args, { env: { ...process.env, LONGMOTION_MODELS: modelsDir }, maxBuffer: 64 << 20 }, (err, stdout, stderr) =>
+      err ? reject(new Error(`${cli} ${args.join(' ')}: ${err.message}\n${stderr}`)) : resolve(stdout));
+  });
+}
+
+// Joints of the native motion JSON posed with the wasm body (itself checked against the native
+// body in body.test.mjs) vs the wasm result's joints: the largest difference (m) over `frames`.
+function jointDiff(nat, res, frames) {
+  const p = new Float32Array(169);
+  let maxErr = 0;
+  for (const f of frames) {
+    p.set(nat.t[f], 0); p.set(nat.r[f], 3); p.set(nat.pose[f], 9); p.set(nat.hands[f], 135); p.set(nat.beta, 159);
+    const j = lm.poseBody(p).joints;
+    for (let k = 0; k < 165; ++k) maxErr = Math.max(maxErr, Math.abs(j[k] - res.joints[f * 165 + k]));
+  }
+  return maxErr;
+}
+const range = (n) => Array.from({ length: n }, (_, i) => i);
+
+test('full default synthesis in a generated room, compared with the native CLI', { skip: noWeights }, async (t) => {
+  const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-wasm-'));
+  const nativeJson = path.join(dir, 'native.json');
+  // the CLI runs in its own process while the wasm synthesizes here
+  const native = runCli(['synthesize', ...defaultCliArgs, '--json', '--out', path.join(dir, 'native.glb'), '--motion-json', nativeJson]);
+
+  const room = lm.generateRoom(defaultRoom);
+  assert.equal(room.name, 'room 7');
+  assert.ok(room.info.seats.length >= 1);
+  assert.deepEqual(room.info.room.targets[0].map((v) => Math.round(v * 100) / 100), [0.5, 4.63]);
+  const stages = [];
+  const res = lm.synthesize(defaultRequest, { onProgress: (s, f) => { stages.push([s, f]); } });
+
+  // shape of the result
+  const F = res.frames;
+  assert.ok(F > 150 && F < 220, `frames ${F}`);
+  assert.equal(res.fps, 30);
+  assert.equal(res.params.t.length, F * 3);
+  assert.equal(res.params.r.length, F * 6);
+  assert.equal(res.params.pose.length, F * 126);
+  assert.equal(res.params.hands.length, F * 24);
+  assert.equal(res.params.beta.length, 10);
+  assert.equal(res.joints.length, F * 55 * 3);
+  assert.equal(res.vertices(F - 1).length, lm.body.vertices * 3);
+  assert.equal(lm.bodyFaces().length, lm.body.faces * 3);
+  assert.equal(res.subgoals[0].frame, 0);
+  assert.equal(res.subgoals.at(-1).frame, F - 1);
+  assert.equal(res.metrics.segments, res.subgoals.length - 1);
+  assert.ok(res.path.length >= 4 && res.path.length % 2 === 0);
+  assert.ok(stages.length > 3, 'progress reported');
+  for (let i = 1; i < stages.length; ++i) assert.ok(stages[i][1] >= stages[i - 1][1], 'progress is monotonic');
+  assert.equal(stages.at(-1)[1], 1);
+  // the end is reached: last pelvis near the goal on the floor
+  const last = (F - 1) * 55 * 3;
+  assert.ok(Math.hypot(res.joints[last] - 2.9, res.joints[last + 2] - 1.0) < 0.3);
+
+  // exports
+  const glb = res.toGLB();
+  assert.equal(new TextDecoder().decode(glb.subarray(0, 4)), 'glTF');
+  assert.equal(new DataView(glb.buffer, glb.byteOffset).getUint32(8, true), glb.length);
+  assert.ok(res.toGLB({ scene: false, subgoals: false }).length < glb.length);
+  const doc = JSON.parse(res.toJSON());
+  assert.equal(doc.format, 'longmotion.motion');
+  assert.equal(doc.frames, F);
+  assert.deepEqual(doc.subgoal_frames, res.subgoals.map((s) => s.frame));
+
+  // the native CLI on the same request and seed: same frames and sub-goal frames; the anchored
+  // sub-goal bodies within 1e-4 m. The optimized in-between frames are compared loosely: the
+  // MotionOptimizer amplifies float-rounding differences (Eigen's SSE packets natively, scalar
+  // Eigen in wasm) — natively too, a 1e-6 m change of the end moves the optimized joints by
+  // ~0.2 m — so only the networks' motion (next test) can match frame by frame.
+  const summary = JSON.parse(await native);
+  const nat = JSON.parse(readFileSync(nativeJson, 'utf8'));
+  assert.equal(nat.frames, F, 'same number of frames');
+  assert.deepEqual(nat.subgoal_frames, doc.subgoal_frames);
+  const anchored = jointDiff(nat, res, doc.subgoal_frames);
+  assert.ok(anchored < 1e-4, `sub-goal bodies: max joint difference wasm vs native ${anchored} m`);
+  t.diagnostic(`optimized motion: max joint difference wasm vs native ${jointDiff(nat, res, range(F)).toFixed(4)} m (sub-goal bodies ${anchored.toExponential(2)} m)`);
+  for (const k of ['segments', 'seconds', 'route_length_m', 'goal_err_m'])
+    assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 1e-3, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
+  for (const k of ['non_collision', 'contact'])
+    assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 0.05, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
+
+  res.dispose();
+  room.dispose();
+  assert.deepEqual({ ...lm.memory(), heapBytes: 0 }, { heapBytes: 0, scenes: 0, models: 1, results: 0 });
+});
+
+test('same request and seed give the native joints within 1e-4 m (networks, no optimizer)', { skip: noWeights }, async (t) => {
+  const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-wasm-'));
+  const nativeJson = path.join(dir, 'native.json');
+  const native = runCli(['synthesize', ...defaultCliArgs, '--no-optimize', '--json', '--out', path.join(dir, 'n.glb'), '--motion-json', nativeJson]);
+  const room = lm.generateRoom(defaultRoom);
+  const res = room.synthesize({ ...defaultRequest, optimize: false });
+  await native;
+  const nat = JSON.parse(readFileSync(nativeJson, 'utf8'));
+  assert.equal(nat.frames, res.frames);
+  const d = jointDiff(nat, res, range(res.frames));
+  t.diagnostic(`max joint difference wasm vs native ${d.toExponential(2)} m over ${res.frames} frames`);
+  assert.ok(d < 1e-4, `max joint difference wasm vs native ${d} m`);
+  res.dispose();
+  room.dispose();
+});
+
+test('weights from bytes (the browser path) load; bad weights throw', { skip: noWeights }, async () => {
+  const [prior, route, pose, cvae] = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours'].map((n) =>
+    readFileSync(path.join(modelsDir, `${n}.safetensors`)));
+  const wasmBinary = readFileSync(new URL(lm.moduleUrl.replace(/\.mjs$/, '.wasm')));
+  const lm2 = await create({ wasmBinary: wasmBinary.buffer.slice(wasmBinary.byteOffset, wasmBinary.byteOffset + wasmBinary.length),
+                             weights: { prior, route, pose, cvae }, weightsName: 'test weights' });
+  assert.equal(lm2.modelsSource, 'test weights');
+  lm2.dispose();
+  assert.throws(() => lm2.generateRoom(1), /instance was disposed/);
+  await assert.rejects(create({ weights: { prior, route, pose } }), /weights\.cvae is missing/);
+  await assert.rejects(create({ weights: { prior, route, pose, cvae: 'x' } }), /weights\.cvae: expected an ArrayBuffer or Uint8Array/);
+  await assert.rejects(create({ weights: { prior: route, route, pose, cvae } }), (e) => e.name === 'LongMotionError' && /pose_prior/.test(e.message));
+});
