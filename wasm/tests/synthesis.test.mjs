@@ -2,13 +2,13 @@
 // native CLI on the same request and seed (joints within 1e-4 m, same metrics).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { readFileSync, mkdtempSync } from 'node:fs';
+import { readFileSync, mkdtempSync, existsSync } from 'node:fs';
 import { execFile } from 'node:child_process';
 import path from 'node:path';
 import os from 'node:os';
 
 import { create } from '../index.mjs';
-import { cli, modelsDir, noWeights, defaultRoom, defaultRequest, defaultCliArgs } from './common.mjs';
+import { root, cli, modelsDir, noWeights, defaultRoom, defaultRequest, defaultCliArgs } from './common.mjs';
 
 let lm;
 before(async () => { if (!noWeights) lm = await create(); });
@@ -76,6 +76,17 @@ test('full default synthesis in a generated room, compared with the native CLI',
   assert.equal(new TextDecoder().decode(glb.subarray(0, 4)), 'glTF');
   assert.equal(new DataView(glb.buffer, glb.byteOffset).getUint32(8, true), glb.length);
   assert.ok(res.toGLB({ scene: false, subgoals: false }).length < glb.length);
+  const three = path.join(root, 'web/node_modules/three/examples/jsm/loaders/GLTFLoader.js');
+  if (existsSync(three)) { // the GLB plays in three.js: one skinned body (55 bones), the scene, the sub-goal bodies
+    const { GLTFLoader } = await import(three);
+    const gltf = await new GLTFLoader().parseAsync(glb.buffer.slice(glb.byteOffset, glb.byteOffset + glb.length), '');
+    const skinned = [];
+    gltf.scene.traverse((o) => { if (o.isSkinnedMesh) skinned.push(o); });
+    assert.equal(skinned.length, 1);
+    assert.equal(skinned[0].skeleton.bones.length, 55);
+    assert.equal(gltf.animations.length, 1);
+    assert.ok(Math.abs(gltf.animations[0].duration - (F - 1) / 30) < 1e-3);
+  }
   const doc = JSON.parse(res.toJSON());
   assert.equal(doc.format, 'longmotion.motion');
   assert.equal(doc.frames, F);
