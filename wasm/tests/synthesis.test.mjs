@@ -143,3 +143,19 @@ test('weights from bytes (the browser path) load; bad weights throw', { skip: no
   await assert.rejects(create({ weights: { prior, route, pose, cvae: 'x' } }), /weights\.cvae: expected an ArrayBuffer or Uint8Array/);
   await assert.rejects(create({ weights: { prior: route, route, pose, cvae } }), (e) => e.name === 'LongMotionError' && /pose_prior/.test(e.message));
 });
+
+test('sit on the sofa by the door', { skip: noWeights }, () => {
+  const room = lm.generateRoom(defaultRoom);
+  const sofa = room.info.seats.find((s) => room.info.objects[s.object].category === 'sofa' && s.center[2] > 5);
+  assert.ok(sofa, 'room 7 has the sofa at the far wall');
+  const res = room.synthesize({ start: [0.5, 4.63], end: [sofa.center[0], sofa.center[2]], action: 'sit', seed: 2, candidates: 2 });
+  assert.equal(res.metrics.action, 'sit');
+  assert.equal(typeof res.metrics.sit_success, 'boolean');
+  assert.ok(Math.abs(res.sit.seatHeight - sofa.center[1]) < 1e-5);
+  // the last pelvis is above the seat, lower than standing
+  const pelvis = res.joints.subarray((res.frames - 1) * 165, (res.frames - 1) * 165 + 3);
+  assert.ok(pelvis[1] < 0.85, `seated pelvis height ${pelvis[1]}`);
+  assert.ok(Math.hypot(pelvis[0] - res.sit.seated[0], pelvis[2] - res.sit.seated[1]) < 0.25);
+  res.dispose();
+  room.dispose();
+});
