@@ -13,6 +13,7 @@
 //     C++ frames would skip the destructors, so index.mjs catches callback errors itself).
 #include <emscripten/bind.h>
 #include <emscripten/heap.h>
+#include <malloc.h>
 #include <emscripten/val.h>
 
 #include <chrono>
@@ -452,6 +453,7 @@ val liveHandles() {
   o.set("models", int(models.size()));
   o.set("results", int(results.size()));
   o.set("heapBytes", double(emscripten_get_heap_size()));
+  o.set("allocatedBytes", double(mallinfo().uordblks));  // bytes in use by malloc (dlmalloc)
   return o;
 }
 

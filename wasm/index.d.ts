@@ -179,7 +179,7 @@ export interface LongMotion {
   synthesize(request: SynthesisRequest, options?: SynthesizeOptions): SynthesisResult;
   /** params: t 3, r 6, pose 126, hands 24, beta 10 (169 numbers) */
   poseBody(params: ArrayLike<number>): { vertices: Float32Array; joints: Float32Array };
-  memory(): { heapBytes: number; scenes: number; models: number; results: number };
+  memory(): { heapBytes: number; allocatedBytes: number; scenes: number; models: number; results: number };
   dispose(): void;
 }
 

@@ -342,7 +342,7 @@ class LongMotion {
     return unwrap(this._mod.poseBody(params instanceof Float32Array ? params : Float32Array.from(params)));
   }
 
-  /** WebAssembly heap size and live objects: { heapBytes, scenes, models, results }. */
+  /** WebAssembly heap size, bytes in use by malloc and live objects: { heapBytes, allocatedBytes, scenes, models, results }. */
   memory() {
     this._check();
     return this._mod.liveHandles();

@@ -25,6 +25,10 @@ function cliError(args) {
   });
 }
 
+const boxObj = ['o floor', 'v -200 -200 0', 'v 200 -200 0', 'v 200 200 0', 'v -200 200 0', 'f 1 2 3', 'f 1 3 4',
+  'o box', 'v 50 50 0', 'v 90 50 0', 'v 90 90 0', 'v 50 90 0', 'v 50 50 60', 'v 90 50 60', 'v 90 90 60', 'v 50 90 60',
+  'f 5 6 7 8', 'f 9 12 11 10', 'f 5 9 10 6', 'f 6 10 11 7', 'f 7 11 12 8', 'f 8 12 9 5'].join('\n');
+
 const clearError = (re) => (e) => {
   assert.ok(e instanceof LongMotionError, `LongMotionError, got ${e && e.constructor && e.constructor.name}: ${e && e.message}`);
   assert.match(e.message, re);
@@ -46,10 +50,7 @@ test('malformed scenes throw and the instance stays usable', { skip: noWeights }
   assert.throws(() => lm.generateRoom(-1), clearError(/seed must be an integer/));
   assert.throws(() => lm.generateRoom(1.5), clearError(/seed must be an integer/));
   // a good OBJ still loads after the failures: a 4 m floor and a box (z up, centimetres)
-  const obj = ['o floor', 'v -200 -200 0', 'v 200 -200 0', 'v 200 200 0', 'v -200 200 0', 'f 1 2 3', 'f 1 3 4',
-    'o box', 'v 50 50 0', 'v 90 50 0', 'v 90 90 0', 'v 50 90 0', 'v 50 50 60', 'v 90 50 60', 'v 90 90 60', 'v 50 90 60',
-    'f 5 6 7 8', 'f 9 12 11 10', 'f 5 9 10 6', 'f 6 10 11 7', 'f 7 11 12 8', 'f 8 12 9 5'].join('\n');
-  const s = lm.loadScene(enc.encode(obj), { format: 'obj', up: 'z', scale: 0.01, name: 'box_room' });
+  const s = lm.loadScene(enc.encode(boxObj), { format: 'obj', up: 'z', scale: 0.01, name: 'box_room' });
   assert.equal(s.name, 'box_room.obj');
   assert.equal(s.info.objects.length, 2);
   assert.ok(Math.abs(s.info.boundsMax[1] - 0.6) < 1e-5, `box height ${s.info.boundsMax[1]}`);
@@ -109,10 +110,11 @@ test('malformed requests throw with clear messages; planner errors match the CLI
   assert.throws(() => res.vertices(0.5), clearError(/frame must be an integer/));
   res.dispose();
   assert.throws(() => res.toGLB(), clearError(/result was disposed/));
-  assert.deepEqual({ ...lm.memory(), heapBytes: 0 }, { heapBytes: 0, scenes: 1, models: 1, results: 0 });
+  { const m = lm.memory(); assert.deepEqual([m.scenes, m.models, m.results], [1, 1, 0]); }
 });
 
-test('repeated synthesize/dispose does not grow the heap', { skip: noWeights }, () => {
+test('repeated synthesize/dispose does not grow memory', { skip: noWeights }, () => {
+  const obj = new TextEncoder().encode(boxObj);
   const once = () => {
     const res = room.synthesize(shortRequest);
     assert.equal(res.joints.length, res.frames * 165);
@@ -121,12 +123,17 @@ test('repeated synthesize/dispose does not grow the heap', { skip: noWeights }, 
     res.toJSON();
     res.dispose();
     try { room.synthesize({ start: [1, 1], end: [2, 2] }); } catch { /* an error path too */ }
+    let calls = 0;
+    try { room.synthesize(shortRequest, { onProgress: () => ++calls < 3 }); } catch { /* cancelled mid-way */ }
+    lm.loadScene(obj, { format: 'obj', up: 'z', scale: 0.01 }).dispose();
+    try { lm.loadScene(obj.subarray(0, 40), { format: 'obj' }); } catch { /* truncated */ }
   };
   for (let i = 0; i < 2; ++i) once(); // warm-up: the heap reaches its working size
-  const h0 = lm.memory().heapBytes;
+  const m0 = lm.memory();
   const n = 8;
   for (let i = 0; i < n; ++i) once();
-  const h1 = lm.memory().heapBytes;
-  assert.ok(h1 - h0 <= 1 << 20, `heap grew from ${h0} to ${h1} bytes over ${n} synthesize/dispose rounds`);
-  assert.equal(lm.memory().results, 0);
+  const m1 = lm.memory();
+  assert.ok(m1.heapBytes - m0.heapBytes <= 1 << 20, `heap grew from ${m0.heapBytes} to ${m1.heapBytes} bytes over ${n} rounds`);
+  assert.ok(Math.abs(m1.allocatedBytes - m0.allocatedBytes) <= 4096, `malloc'd bytes went from ${m0.allocatedBytes} to ${m1.allocatedBytes} over ${n} rounds`);
+  assert.deepEqual([m1.results, m1.scenes, m1.models], [0, 1, 1]);
 });

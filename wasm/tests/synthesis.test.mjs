@@ -111,7 +111,7 @@ test('full default synthesis in a generated room, compared with the native CLI',
 
   res.dispose();
   room.dispose();
-  assert.deepEqual({ ...lm.memory(), heapBytes: 0 }, { heapBytes: 0, scenes: 0, models: 1, results: 0 });
+  { const m = lm.memory(); assert.deepEqual([m.scenes, m.models, m.results], [0, 1, 0]); }
 });
 
 test('same request and seed give the native joints within 1e-4 m (networks, no optimizer)', { skip: noWeights }, async (t) => {
