@@ -37,10 +37,12 @@ int datasetBuild(const std::vector<std::string>& argv) {
         "  --pairings N  scene pairings per clip and mirror (1..16, default 2)   --seed S  (default 1)\n"
         "  --only F,...  only these manifest files (e.g. mb_friendly/75_18.bvh)  --json  print the stats\n"
         "  --no-mirror   skip the mirror images   --threads N  worker threads (default 2; same bytes)\n"
-        "  --pose-prior FILE  pose prior weights (default models/pose_prior.safetensors)\n");
+        "  --pose-prior FILE  pose prior weights (default models/pose_prior.safetensors)\n"
+        "  --segment-stride N  frames between segment starts (default 10; the committed weights use 5)\n"
+        "  --subgoal-stride N  frames between sub-goal samples (default 10)\n");
     return 0;
   }
-  Args a(argv, {"json", "no-mirror"}, {"data", "out", "pairings", "seed", "points", "only", "threads", "pose-prior"},
+  Args a(argv, {"json", "no-mirror"}, {"data", "out", "pairings", "seed", "points", "only", "threads", "pose-prior", "segment-stride", "subgoal-stride"},
          "dataset build");
   if (!a.positional().empty()) throw Error("dataset build: unexpected argument '" + a.positional()[0] + "'");
   if (!a.has("out")) throw Error("dataset build: --out FILE is required");
@@ -52,6 +54,8 @@ int datasetBuild(const std::vector<std::string>& argv) {
   o.points = a.integer("points", 1024, 16, 16384);
   o.threads = a.integer("threads", 2, 1, 64);
   o.mirror = !a.has("no-mirror");
+  o.segmentStride = a.integer("segment-stride", 10, 1, 61);
+  o.subgoalStride = a.integer("subgoal-stride", 10, 1, 300);
   if (a.has("only")) {
     std::stringstream ss(a.get("only"));
     std::string f;

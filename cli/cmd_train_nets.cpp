@@ -67,6 +67,7 @@ struct Loop {
   std::function<double(int r, const std::vector<int>& idx, nn::Rng& rng, double epoch)> step;
   // validation loss over the given indices (no gradients)
   std::function<double(const std::vector<int>& idx)> validate;
+  bool keepBest = true;     // result = weights of the best validation epoch (early stopping)
   std::string extraColumn;  // optional second validation metric name
   std::function<double()> extra;
 };
@@ -132,6 +133,9 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
   }
   const auto t0 = std::chrono::steady_clock::now();
   double lastVal = std::nan(""), lastExtra = std::nan(""), lastTrain = std::nan("");
+  double bestVal = std::nan("");
+  int bestEpoch = 0;
+  std::vector<nn::Mat> best;
   for (int ep = startEpoch; ep <= L.epochs; ++ep) {
     nn::Rng shuffle(mixSeed(std::uint64_t(L.seed), std::uint64_t(ep)));
     std::vector<int> order = L.train;
@@ -156,6 +160,12 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
     }
     lastTrain = sum / nb;
     lastVal = L.validate ? L.validate(L.val) : std::nan("");
+    // early stopping: the weights of the best validation epoch are the result
+    if (std::isfinite(lastVal) && (!(lastVal >= bestVal) || best.empty())) {
+      bestVal = lastVal, bestEpoch = ep;
+      best.clear();
+      for (const nn::Parameter* p : master.all()) best.push_back(p->value.data);
+    }
     if (L.extra && (ep % 5 == 0 || ep == L.epochs)) lastExtra = L.extra();
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char line[256];
@@ -181,12 +191,19 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
     writeFileAtomic(outDir + "/logs/" + L.name + ".svg", svgLinePlot(L.title, "epoch", {tr, va}, true));
   }
   std::fprintf(stderr, "\n");
+  if (!best.empty() && L.keepBest) {
+    for (size_t i = 0; i < master.all().size(); ++i) master.all()[i]->value.data = best[i];
+    std::fprintf(stderr, "%s: keeping epoch %d (best validation loss %.5f)\n", L.name.c_str(), bestEpoch, bestVal);
+  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   nlohmann::json j;
   j["name"] = L.name;
   j["epochs"] = L.epochs;
   j["train_loss"] = lastTrain;
   j["val_loss"] = lastVal;
+  j["best_epoch"] = bestEpoch;
+  j["best_val_loss"] = bestVal;
+  j["kept_epoch"] = (!best.empty() && L.keepBest) ? bestEpoch : L.epochs;
   if (!L.extraColumn.empty()) j[L.extraColumn] = lastExtra;
   j["seconds_this_run"] = seconds;
   j["train_samples"] = L.train.size();
@@ -219,8 +236,17 @@ std::vector<nn::ParamStore*> storesOf(std::vector<std::unique_ptr<Net>>& v) {
   return s;
 }
 
+// One tape per replica, reused across steps: Tape::clear() keeps every buffer, so a training
+// step does not re-allocate (and page-fault) its activations.
+std::vector<std::unique_ptr<nn::Tape>> makeTapes(int n) {
+  std::vector<std::unique_ptr<nn::Tape>> v;
+  for (int i = 0; i < std::max(1, n); ++i) v.push_back(std::make_unique<nn::Tape>());
+  return v;
+}
+
 nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const TrainingData& d, const BodyModel& body) {
   const NetConfig cfg = configOf(o);
+  auto tapes = makeTapes(o.threads);
   BatchOptions bo;
   bo.points = cfg.points;
   bo.world = cfg.variant == NetVariant::Paper;
@@ -230,7 +256,7 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
   L.title = "train " + name;
   L.train = limited(d.segmentIndices(Split::Train), o.limit);
   L.val = limited(d.segmentIndices(Split::Validation), o.limit);
-  L.epochs = o.epochs > 0 ? o.epochs : (cfg.variant == NetVariant::Paper ? 20 : 40);
+  L.epochs = o.epochs > 0 ? o.epochs : 20;  // design §9 (paper); ours too, with early stopping
   L.batch = o.batch > 0 ? o.batch : 16;
   L.lr = o.lr > 0 ? o.lr : 1e-3f;
   L.seed = o.seed;
@@ -257,7 +283,8 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
     L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
       SegmentBatch b;
       makeSegmentBatch(d, idx, body, bo, &rng, b);
-      nn::Tape t;
+      nn::Tape& t = *tapes[size_t(r)];
+      t.clear();
       nn::Var loss = routeLoss(t, *routes[size_t(r)], b);
       t.backward(loss);
       return double(loss.value().item());
@@ -279,7 +306,8 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
       SegmentBatch b;
       makeSegmentBatch(d, idx, body, bo, &rng, b);
       const nn::Tensor route = routeOf(b);  // frozen: its own tape, no gradient reaches it
-      nn::Tape t;
+      nn::Tape& t = *tapes[size_t(r)];
+      t.clear();
       nn::Var loss = poseLoss(t, *poses[size_t(r)], b, route);
       t.backward(loss);
       return double(loss.value().item());
@@ -293,7 +321,8 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
     L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
       SegmentBatch b;
       makeSegmentBatch(d, idx, body, bo, &rng, b);
-      nn::Tape t;
+      nn::Tape& t = *tapes[size_t(r)];
+      t.clear();
       nn::Var loss = baseLoss(t, *bases[size_t(r)], b);
       t.backward(loss);
       return double(loss.value().item());
@@ -312,6 +341,7 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
 
 nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel& body, const std::string& priorPath) {
   const NetConfig cfg = configOf(o);
+  auto tapes = makeTapes(o.threads);
   BatchOptions bo;
   bo.points = cfg.points;
   bo.world = cfg.variant == NetVariant::Paper;
@@ -321,7 +351,7 @@ nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel
   L.title = "train " + name;
   L.train = limited(d.subgoalIndices(Split::Train), o.limit);
   L.val = limited(d.subgoalIndices(Split::Validation), o.limit);
-  L.epochs = o.epochs > 0 ? o.epochs : 30;
+  L.epochs = o.epochs > 0 ? o.epochs : 20;
   L.batch = o.batch > 0 ? o.batch : 16;
   L.lr = o.lr > 0 ? o.lr : 5e-4f;
   L.seed = o.seed;
@@ -345,7 +375,8 @@ nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel
   L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double epoch) {
     SubgoalBatch b;
     makeSubgoalBatch(d, idx, body, bo, &rng, b);
-    nn::Tape t;
+    nn::Tape& t = *tapes[size_t(r)];
+    t.clear();
     CvaeLossParts p = cvaeLoss(t, *nets[size_t(r)], b, *priors[size_t(r)], ctx[size_t(r)], weightsAt(epoch), rng);
     t.backward(p.total);
     return double(p.total.value().item());
@@ -417,6 +448,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     DatasetOptions dopt;
     dopt.dataDir = defaultDataPath();
     dopt.posePriorPath = prior;
+    dopt.segmentStride = 5;  // as the committed weights (models/README.md)
     DatasetResult r = buildDataset(dopt, [](int done, int total, const std::string& clip) {
       std::fprintf(stderr, "\rdataset  %d/%d clips  %-40s", done, total, clip.c_str());
     });
@@ -429,22 +461,25 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   fs::create_directories(o.out);
   nlohmann::json results = nlohmann::json::array();
   if (kind == "all") {
-    for (NetVariant v : {NetVariant::Ours, NetVariant::Paper}) {
-      Common c = o;
-      c.variant = v;
-      results.push_back(trainSegmentNet("route", c, d, body));
-      results.push_back(trainSegmentNet("pose", c, d, body));
-      results.push_back(trainCvae(c, d, body, prior));
-      results.push_back(trainSegmentNet("base", c, d, body));
-    }
-    Common ab = o;
-    ab.variant = NetVariant::Ours;
-    ab.noScene = true;
-    results.push_back(trainSegmentNet("route", ab, d, body));
-    results.push_back(trainSegmentNet("pose", ab, d, body));
-    ab.noScene = false;
-    ab.routeTOnly = true;
-    results.push_back(trainSegmentNet("route", ab, d, body));
+    // the committed defaults first, then the comparisons (paper, ablations, BaseNet)
+    Common ours = o, paper = o, noScene = o, tOnly = o;
+    ours.variant = NetVariant::Ours;
+    paper.variant = NetVariant::Paper;
+    noScene.variant = NetVariant::Ours;
+    noScene.noScene = true;
+    tOnly.variant = NetVariant::Ours;
+    tOnly.routeTOnly = true;
+    results.push_back(trainSegmentNet("route", ours, d, body));
+    results.push_back(trainSegmentNet("pose", ours, d, body));
+    results.push_back(trainCvae(ours, d, body, prior));
+    results.push_back(trainSegmentNet("route", paper, d, body));
+    results.push_back(trainSegmentNet("pose", paper, d, body));
+    results.push_back(trainSegmentNet("route", noScene, d, body));
+    results.push_back(trainSegmentNet("pose", noScene, d, body));
+    results.push_back(trainSegmentNet("base", ours, d, body));
+    results.push_back(trainSegmentNet("base", paper, d, body));
+    results.push_back(trainCvae(paper, d, body, prior));
+    results.push_back(trainSegmentNet("route", tOnly, d, body));
   } else if (kind == "cvae") {
     results.push_back(trainCvae(o, d, body, prior));
   } else {

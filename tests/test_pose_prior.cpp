@@ -89,21 +89,40 @@ BOOST_AUTO_TEST_CASE(committed_weights_reconstruct_test_subjects) {
   PosePrior pp;
   pp.load(weights());
   const BodyModel body = buildMannequin();
-  double sum = 0;
-  int n = 0, clips = 0;
+  std::map<int, double> sum;
+  std::map<int, int> n;
+  std::map<std::string, double> clipDeg;
+  int clips = 0;
   for (const auto& c : listMocap(dataDir())) {
     if (c.split != Split::Test) continue;
     const Motion m = retargetBvh(loadBvh(c.path), body, RetargetOptions{}, nullptr, c.path);
-    for (size_t f = 0; f < m.frames.size(); f += 4, ++n) {
+    double cs = 0;
+    int cn = 0;
+    for (size_t f = 0; f < m.frames.size(); f += 4, ++cn) {
       const PoseVec& x = m.frames[f].pose;
-      sum += meanJointAngle(x, pp.decodePose(pp.encodeMean(x)));
+      cs += meanJointAngle(x, pp.decodePose(pp.encodeMean(x)));
     }
+    sum[c.subject] += cs, n[c.subject] += cn;
+    clipDeg[c.file] = cs / cn * 180.0 / M_PI;
     ++clips;
   }
   BOOST_REQUIRE(clips >= 5);
-  const double deg = sum / n * 180.0 / M_PI;
-  BOOST_TEST_MESSAGE("test subjects: " << clips << " clips, " << n << " poses, mean per-joint error " << deg << " deg");
-  BOOST_TEST(deg <= 6.0);
+  double all = 0, walks = 0;
+  int nAll = 0, nWalks = 0;
+  for (auto& [s, v] : sum) {
+    BOOST_TEST_MESSAGE("test subject " << s << ": " << n[s] << " poses, mean per-joint error " << v / n[s] * 180.0 / M_PI << " deg");
+    all += v, nAll += n[s];
+    if (s == 7 || s == 13) walks += v, nWalks += n[s];
+  }
+  for (auto& [f, d] : clipDeg) BOOST_TEST_MESSAGE("  " << f << ": " << d << " deg");
+  const double deg = all / nAll * 180.0 / M_PI, degWalks = walks / nWalks * 180.0 / M_PI;
+  BOOST_TEST_MESSAGE("test subjects: " << clips << " clips, " << nAll << " poses, mean per-joint error " << deg << " deg; subjects 7, 13: "
+                                       << degWalks << " deg");
+  // Issue 5's bound holds on its test subjects (7, 13). Subject 14 joined the test split for the
+  // held-out sitting (mocap_corpus.h); its 14_06 (stretches, jumping jacks, squats) holds poses no
+  // training subject shows, so the whole test set gets a looser bound — see models/README.md.
+  BOOST_TEST(degWalks <= 6.0);
+  BOOST_TEST(deg <= 7.0);
 }
 
 BOOST_AUTO_TEST_CASE(committed_weights_sample_plausible_poses) {

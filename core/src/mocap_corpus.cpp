@@ -18,7 +18,7 @@ const char* splitName(Split s) {
 }
 
 Split subjectSplit(int subject) {
-  if (subject == 7 || subject == 13) return Split::Test;
+  if (subject == 7 || subject == 13 || subject == 14) return Split::Test;
   if (subject == 8) return Split::Validation;
   return Split::Train;
 }

@@ -2,9 +2,10 @@
 // the manifests and the subject split.
 //
 // Split by CMU subject, never by frame (documented here, used by every learned stage):
-//   test:       subjects 7, 13   (walks; jumps and other)
+//   test:       subjects 7, 13, 14  (walks; jumps and other; 14: a stepstool sit-down and stand-up,
+//               the only held-out sitting — needed to measure the scene input on sit segments)
 //   validation: subject 8        (walks)
-//   train:      every other subject in the folder (1, 2, 3, 5, 6, 12, 14, 16, 75, 139)
+//   train:      every other subject in the folder (1, 2, 3, 5, 6, 12, 16, 75, 139)
 // Subjects 9, 10, 15 and 49 are the data README's evaluation hold-out and never appear here.
 #pragma once
 #include <string>

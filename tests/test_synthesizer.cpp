@@ -1,0 +1,162 @@
+// LongTermSynthesizer end to end with the committed weights (models/): a sit request in a
+// generated room (frame count, anchored sub-goals, goal reached, sitting at the end, the
+// optimizer lowering collision and foot energies), determinism per seed, clear errors for
+// unreachable goals, lying, a missing seat and bad requests; and the CLI's synthesize command.
+#define BOOST_TEST_MODULE synthesizer
+#include <boost/test/unit_test.hpp>
+
+#include <cmath>
+#include <filesystem>
+
+#include "cli_run.h"
+#include "longmotion/mannequin.h"
+#include "longmotion/room_generator.h"
+#include "longmotion/synthesizer.h"
+
+using namespace lm;
+
+namespace {
+const BodyModel& body() {
+  static const BodyModel m = buildMannequin();
+  return m;
+}
+const SynthesisModels& models() {
+  static const SynthesisModels m = SynthesisModels::load(std::string(LM_SOURCE_DIR) + "/models");
+  return m;
+}
+struct Room {
+  GeneratedRoom room;
+  PreparedScene ps;
+};
+const Room& room7() {
+  static const Room r = [] {
+    RoomOptions o;
+    o.seed = 7;
+    Room x;
+    x.room = generateRoom(o);
+    x.ps = prepareScene(x.room.scene);
+    return x;
+  }();
+  return r;
+}
+const Affordance* anySeat(const Scene& s) {
+  for (const auto& o : s.objects)
+    for (const auto& a : o.affordances)
+      if (a.kind == Affordance::Kind::Seat) return &a;
+  return nullptr;
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(sit_request_end_to_end) {
+  const Room& r = room7();
+  const Affordance* seat = anySeat(r.room.scene);
+  BOOST_REQUIRE(seat);
+  SynthesisRequest rq;
+  rq.start = Eigen::Vector2f(r.room.targets[0].x(), r.room.targets[0].z());
+  rq.end = Eigen::Vector2f(seat->center.x(), seat->center.z());
+  rq.action = EndAction::Sit;
+  rq.seed = 3;
+  std::vector<std::string> stages;
+  const SynthesisResult res = synthesize(models(), r.ps, body(), rq, [&](const std::string& s, double f) {
+    BOOST_TEST(f >= 0.0);
+    BOOST_TEST(f <= 1.0);
+    if (stages.empty() || stages.back() != s) stages.push_back(s);
+  });
+  const int S = int(res.subgoalFrames.size()) - 1;
+  BOOST_TEST(S >= 2);
+  BOOST_TEST(res.motion.numFrames() == 61 * S + 1);
+  BOOST_TEST(stages.back() == "done");
+  // sub-goal bodies are anchored: the motion passes exactly through them
+  for (size_t i = 0; i < res.subgoalFrames.size(); ++i)
+    BOOST_TEST((res.motion.frames[size_t(res.subgoalFrames[i])].t - res.subgoalBodies[i].t).norm() < 1e-6f);
+  const SynthesisScores sc = scoreSynthesis(body(), r.ps, rq, res);
+  BOOST_TEST_MESSAGE("sit: non-collision " << sc.nonCollision << " goal " << sc.goalErrM << " sit " << sc.sitSuccess
+                                           << " skate " << sc.footSkateMps << " col " << res.before.collision << " -> "
+                                           << res.after.collision << " foot " << res.before.foot << " -> " << res.after.foot);
+  BOOST_TEST(sc.goalErrM < 0.10);
+  BOOST_TEST(sc.nonCollision > 0.97);
+  BOOST_TEST(res.after.collision <= res.before.collision);
+  BOOST_TEST(res.after.foot <= res.before.foot);
+  BOOST_REQUIRE(res.sit.has_value());
+  BOOST_TEST(sc.sitSuccess);
+}
+
+BOOST_AUTO_TEST_CASE(deterministic_per_seed) {
+  const Room& r = room7();
+  SynthesisRequest rq;
+  rq.start = Eigen::Vector2f(r.room.targets[0].x(), r.room.targets[0].z());
+  rq.end = Eigen::Vector2f(r.room.targets.back().x(), r.room.targets.back().z());
+  rq.optimizer.stages = {{5, 0.02f, 2.f, 2.f, 0.5f, 0.f}};  // short: determinism, not quality
+  rq.seed = 11;
+  const SynthesisResult a = synthesize(models(), r.ps, body(), rq), b = synthesize(models(), r.ps, body(), rq);
+  BOOST_REQUIRE(a.motion.numFrames() == b.motion.numFrames());
+  for (int f = 0; f < a.motion.numFrames(); ++f) {
+    BOOST_TEST((a.motion.frames[size_t(f)].t - b.motion.frames[size_t(f)].t).cwiseAbs().maxCoeff() == 0.f);
+    BOOST_TEST((a.motion.frames[size_t(f)].pose - b.motion.frames[size_t(f)].pose).cwiseAbs().maxCoeff() == 0.f);
+  }
+  rq.seed = 12;
+  const SynthesisResult c = synthesize(models(), r.ps, body(), rq);
+  double diff = 0;
+  for (int f = 0; f < std::min(a.motion.numFrames(), c.motion.numFrames()); ++f)
+    diff += (a.motion.frames[size_t(f)].pose - c.motion.frames[size_t(f)].pose).norm();
+  BOOST_TEST(diff > 0.0);
+}
+
+BOOST_AUTO_TEST_CASE(clear_errors) {
+  const Room& r = room7();
+  auto expectError = [&](SynthesisRequest rq, const std::string& needle) {
+    try {
+      synthesize(models(), r.ps, body(), rq);
+      BOOST_ERROR("no error for " << needle);
+    } catch (const Error& e) {
+      BOOST_TEST_MESSAGE(e.what());
+      BOOST_TEST(std::string(e.what()).find(needle) != std::string::npos, e.what());
+    }
+  };
+  SynthesisRequest base;
+  base.start = Eigen::Vector2f(r.room.targets[0].x(), r.room.targets[0].z());
+  base.end = base.start;
+  SynthesisRequest q = base;
+  q.end = Eigen::Vector2f(-5.f, -5.f);  // outside the room
+  expectError(q, "walkable");
+  q = base;
+  q.action = EndAction::Lie;
+  expectError(q, "lying");
+  q = base;
+  q.end = Eigen::Vector2f(r.room.width / 2, -0.05f);
+  q.action = EndAction::Sit;
+  q.end = Eigen::Vector2f(1e3f, 1e3f);
+  expectError(q, "no seat");
+  q = base;
+  q.start.x() = std::nanf("");
+  expectError(q, "request: start");
+  q = base;
+  q.beta[0] = 9;
+  expectError(q, "beta");
+}
+
+BOOST_AUTO_TEST_CASE(cli_synthesize_json_and_errors) {
+  namespace fs = std::filesystem;
+  const std::string dir = std::string(LM_BINARY_DIR) + "/synth_cli";
+  fs::create_directories(dir);
+  const Room& r = room7();
+  char args[512];
+  std::snprintf(args, sizeof args, "synthesize --room 7 --start %.3f,%.3f --end %.3f,%.3f --json --out '%s/m.glb' --motion-json '%s/m.json' --npz '%s/m.npz' --bvh '%s/m.bvh' --png '%s/m.png'",
+                r.room.targets[0].x(), r.room.targets[0].z(), r.room.targets.back().x(), r.room.targets.back().z(), dir.c_str(), dir.c_str(),
+                dir.c_str(), dir.c_str(), dir.c_str());
+  clirun::Result res = clirun::run(args, "synth_cli");
+  BOOST_TEST_REQUIRE(res.code == 0, res.err);
+  for (const char* k : {"\"frames\"", "\"non_collision\"", "\"foot_skate_mps\"", "\"goal_err_m\"", "\"timings_s\""})
+    BOOST_TEST(res.out.find(k) != std::string::npos, k);
+  for (const char* f : {"m.glb", "m.json", "m.npz", "m.bvh", "m.png"}) BOOST_TEST(fs::file_size(dir + "/" + f) > 100u, f);
+  // bad inputs: one line, exit 2, nothing written
+  for (const char* bad : {"synthesize --room 7 --start 1,1", "synthesize --room 7 --start nan,1 --end 1,1",
+                          "synthesize --room 7 --start 1,1 --end 1,1 --action fly", "synthesize --scene /nonexistent.glb --start 1,1 --end 2,2",
+                          "synthesize --room 7 --start -9,-9 --end 1,1"}) {
+    clirun::Result b = clirun::run(std::string(bad) + " --out '" + dir + "/bad.glb'", "synth_cli_bad");
+    BOOST_TEST(b.code == 2, bad);
+    BOOST_TEST(b.err.find("longmotion: error:") == 0, b.err);
+    BOOST_TEST(std::count(b.err.begin(), b.err.end(), '\n') == 1, b.err);
+    BOOST_TEST(!fs::exists(dir + "/bad.glb"));
+  }
+}
