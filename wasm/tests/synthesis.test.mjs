@@ -159,3 +159,21 @@ test('sit on the sofa by the door', { skip: noWeights }, () => {
   res.dispose();
   room.dispose();
 });
+
+test('a GLB scene written by the CLI loads and gives the same motion as the generated room', { skip: noWeights }, async () => {
+  const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-wasm-'));
+  const file = path.join(dir, 'room7.glb');
+  await runCli(['inspect', 'scene', '--room', String(defaultRoom), '--parametric', '--out', file]);
+  const room = lm.generateRoom(defaultRoom);
+  const scene = lm.loadScene(readFileSync(file)); // format from the "glTF" magic
+  assert.equal(scene.name, 'scene.glb');
+  assert.equal(scene.info.triangles, room.info.triangles);
+  assert.deepEqual(scene.info.objects.map((o) => o.name), room.info.objects.map((o) => o.name));
+  const q = { ...defaultRequest, optimize: false, candidates: 2 };
+  const a = room.synthesize(q), b = scene.synthesize(q);
+  assert.equal(a.frames, b.frames);
+  let d = 0;
+  for (let k = 0; k < a.joints.length; ++k) d = Math.max(d, Math.abs(a.joints[k] - b.joints[k]));
+  assert.ok(d < 1e-4, `max joint difference ${d} m`);
+  for (const o of [a, b, room, scene]) o.dispose();
+});
