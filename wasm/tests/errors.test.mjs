@@ -85,7 +85,7 @@ test('malformed requests throw with clear messages; planner errors match the CLI
   for (const [q, args] of [
     [{ start: [1, 1], end: [2.9, 1.0] }, ['--start', '1,1', '--end', '2.9,1.0']],
     [{ start: [0.5, 4.63], end: [3, 3], action: 'sit' }, ['--start', '0.5,4.63', '--end', '3,3', '--action', 'sit']],
-    [{ start: [0.5, 4.63], end: [2.9, 1.0], action: 'lie' }, ['--start', '0.5,4.63', '--end', '2.9,1.0', '--action', 'lie']],
+    [{ start: [0.5, 4.63], end: [2.9, 1.0], via: [[1, 1]] }, ['--start', '0.5,4.63', '--end', '2.9,1.0', '--via', '1,1']],
   ]) {
     let msg = null;
     try { room.synthesize(q); } catch (e) { assert.ok(e instanceof LongMotionError); msg = e.message; }
