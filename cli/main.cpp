@@ -22,6 +22,7 @@ int trainPosePrior(const std::vector<std::string>& args);
 int trainNets(const std::string& kind, const std::vector<std::string>& args);
 // eval subjects
 int evalRecon(const std::vector<std::string>& args);
+int evalAll(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
@@ -90,6 +91,7 @@ const std::vector<Entry>& datasetTable() {
 const std::vector<Entry>& evalTable() {
   static const std::vector<Entry> t = {
       {"recon", lm::cli::evalRecon, "reconstruction of held-out segments and sub-goal samples for every trained network"},
+      {"all", lm::cli::evalAll, "the paper's tables: every baseline, long-term runs in held-out rooms, report (also: eval --options)"},
   };
   return t;
 }
@@ -98,7 +100,10 @@ int inspect(const std::vector<std::string>& a) { return dispatch("inspect", insp
 int train(const std::vector<std::string>& a) { return dispatch("train", trainTable(), a); }
 int bench(const std::vector<std::string>& a) { return dispatch("bench", benchTable(), a); }
 int dataset(const std::vector<std::string>& a) { return dispatch("dataset", datasetTable(), a); }
-int eval(const std::vector<std::string>& a) { return dispatch("eval", evalTable(), a); }
+int eval(const std::vector<std::string>& a) {
+  if (a.empty() || (a[0].rfind("--", 0) == 0 && a[0] != "--help")) return lm::cli::evalAll(a);  // no subject: everything
+  return dispatch("eval", evalTable(), a);
+}
 
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
