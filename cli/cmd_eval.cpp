@@ -311,7 +311,11 @@ RunScores scoreRun(const BodyModel& body, const PreparedScene& ps, const Synthes
   const float floorY = ps.sdf.floorY();
   s.skate = footSkatingMps(pm.vertices, {body.contactParts.at("left_foot_sole"), body.contactParts.at("right_foot_sole")},
                            res.motion.fps, floorY);
-  s.jerk = pm.joints.size() >= 4 ? meanJerk(pm.joints, res.motion.fps) : 0;
+  if (pm.joints.size() >= 4) {  // the 22 body joints, like MPJPE and APD (finger joints would dominate)
+    PointSeq body22;
+    for (const Points& j : pm.joints) body22.push_back(j.topRows(kMetricBodyJoints));
+    s.jerk = meanJerk(body22, res.motion.fps);
+  }
   const Eigen::Vector2f goal = res.sit ? res.sit->seated : rq.end;
   s.goal = goalErrorM(pm.joints.back().row(0).transpose(), goal);
   if (res.sit) s.sit = sitCheck(ps.sdf, pm.vertices.back(), body.contactParts.at("gluteus"), floorY).success ? 1 : 0;
@@ -374,7 +378,7 @@ int evalAll(const std::vector<std::string>& argv) {
   const int reconLimit = a.integer("recon-limit", limit ? limit : 0, 0, 1 << 30);
   const int rooms = a.integer("rooms", 2, 0, 100);
   const int roomSeed = a.integer("room-seed", 1001, 0, 1 << 30);
-  int walkCases = a.integer("walk-cases", 2, 1, 1000);
+  int walkCases = a.integer("walk-cases", 3, 1, 1000);
   int apdCases = a.integer("apd-cases", 3, 0, 1000);
   const int apdSeeds = a.integer("apd-seeds", 10, 2, 100);
   const int threads = a.integer("threads", 2, 1, 64);
@@ -781,11 +785,65 @@ int evalAll(const std::vector<std::string>& argv) {
                            fmt(x.sk.mean(), 3), fmt(x.jk.mean(), 1), fmt(x.gl.mean(), 3), x.sit.n ? fmt(x.sit.mean(), 0) : "–",
                            fmt(x.v2v.mean(), 2), fmt(x.sec.mean(), 1), std::to_string(x.failed)});
     }
+  // Acceptance (issue 8): ours w/ opt against every other method/opt row on non-collision,
+  // contact, foot skating (all runs) and MPJPE (Table 1, w/o opt: the test split has no mesh scene).
+  Table tacc{"acceptance", "Acceptance check — Ours w/ opt against every baseline",
+             "Within noise: the difference is at most 2 standard errors (sd/√n of both means combined). MPJPE compares the "
+             "networks w/o opt on the test split (Table 1; reconstruction is not optimized).",
+             {"metric", "Ours w/ opt", "best other", "its value", "verdict", "worse than"}, {}};
+  {
+    int ours = -1;
+    for (int m = 0; m < int(lms.size()); ++m)
+      if (lms[size_t(m)].key == "ours") ours = m;
+    struct Crit {
+      const char* name;
+      Stat Agg::*f;
+      bool higher;
+    };
+    const Crit crits[] = {{"non-collision %", &Agg::nc, true}, {"contact %", &Agg::ct, true}, {"foot skating m/s", &Agg::sk, false}};
+    if (ours >= 0 && withOpt)
+      for (const Crit& c : crits) {
+        const Stat& so = agg[{ours, 1, "all"}].*(c.f);
+        std::string bestName, worse;
+        double bestV = std::nan("");
+        bool beaten = false;
+        for (int o = 0; o < nOpt; ++o)
+          for (int m = 0; m < int(lms.size()); ++m) {
+            if (m == ours && o == 1) continue;
+            const Stat& sb = agg[{m, o, "all"}].*(c.f);
+            if (!sb.n || !so.n) continue;
+            const double v = sb.mean();
+            if (!std::isfinite(bestV) || (c.higher ? v > bestV : v < bestV)) bestV = v, bestName = label(m, o);
+            const double se = std::sqrt(so.sd() * so.sd() / so.n + sb.sd() * sb.sd() / sb.n);
+            const double better = c.higher ? v - so.mean() : so.mean() - v;  // > 0: the other is better
+            if (better > 2 * se + 1e-12) beaten = true, worse += (worse.empty() ? "" : "; ") + label(m, o) + " (" + fmt(v, 3) + ")";
+          }
+        const bool best = std::isfinite(bestV) && (c.higher ? so.mean() >= bestV : so.mean() <= bestV);
+        tacc.rows.push_back({c.name, fmt(so.mean(), 3), bestName, fmt(bestV, 3), best ? "best" : beaten ? "worse (beyond noise)" : "within noise",
+                             worse.empty() ? "–" : worse});
+      }
+    if (withRecon && J.contains("recon")) {
+      const std::string on = "Ours w/o opt (RouteNet(t+r)+PoseNet)";
+      if (J["recon"].contains(on)) {
+        const double vo = J["recon"][on]["mpjpe_mm"].get<double>();
+        std::string bestName, worse;
+        double bestV = std::nan("");
+        for (auto it = J["recon"].begin(); it != J["recon"].end(); ++it) {
+          if (it.key() == on) continue;
+          const double v = it.value()["mpjpe_mm"].get<double>();
+          if (!std::isfinite(bestV) || v < bestV) bestV = v, bestName = it.key();
+          if (v < vo) worse += (worse.empty() ? "" : "; ") + it.key() + " (" + fmt(v, 1) + ")";
+        }
+        tacc.rows.push_back({"MPJPE mm (test split)", fmt(vo, 1), bestName, fmt(bestV, 1), worse.empty() ? "best" : "worse", worse.empty() ? "–" : worse});
+      }
+    }
+  }
   tables.push_back(t2);
   tables.push_back(t3);
   tables.push_back(t4);
   tables.push_back(td);
   tables.push_back(tall);
+  tables.push_back(tacc);
 
   const double elapsed = since(T0);
   int failedRuns = 0;

@@ -70,7 +70,7 @@ BOOST_AUTO_TEST_CASE(limit_1_end_to_end_within_30_s) {
   BOOST_TEST(r.err.find("elapsed") != std::string::npos);
   const auto j = nlohmann::json::parse(r.out);
   BOOST_TEST(j["elapsed_s"].get<double>() > 0);
-  BOOST_TEST(j["tables"].size() == 6u);
+  BOOST_TEST(j["tables"].size() == 7u);
   BOOST_TEST(j["recon"].contains("HSNMS-like retrieval"));
   BOOST_TEST(j["recon"]["linear interpolation"]["segments"].get<int>() == 1);
   // one walk case of 2 s, 4 methods, w/o and w/ opt, all scored
@@ -83,9 +83,9 @@ BOOST_AUTO_TEST_CASE(limit_1_end_to_end_within_30_s) {
     BOOST_TEST(run["goal_m"].get<double>() < 0.5);
   }
   const std::string md = clirun::slurp(out + "/eval.md");
-  for (const char* t : {"Table 1", "Table 2", "Table 3", "Table 4", "Diversity", "HSNMS-like retrieval w/ opt", "Route+CVAE"})
+  for (const char* t : {"Table 1", "Table 2", "Table 3", "Table 4", "Diversity", "Acceptance check", "HSNMS-like retrieval w/ opt", "Route+CVAE"})
     BOOST_TEST(md.find(t) != std::string::npos, t);
-  for (const char* f : {"table1.csv", "table2.csv", "table3.csv", "table4.csv", "diversity.csv", "summary.csv", "runs.csv", "eval.json"})
+  for (const char* f : {"table1.csv", "table2.csv", "table3.csv", "table4.csv", "diversity.csv", "summary.csv", "acceptance.csv", "runs.csv", "eval.json"})
     BOOST_TEST(fs::file_size(out + "/" + f) > 50u, f);
   BOOST_TEST(lines(clirun::slurp(out + "/runs.csv")) == 1 + 8);
   const std::string html = clirun::slurp(out + "/report.html");

@@ -69,20 +69,26 @@ nn::Tensor predictRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, cons
     nn::Tape t;
     r = route.forward(t, b).value();  // [B, 60, 9]
   }
+  // The CVAE condition (PointNet of the re-centred crop, β) at every kCondStep-th frame and the
+  // last; linearly interpolated in between (the crop moves a few cm per frame).
+  constexpr int kCondStep = 6;
+  std::vector<int> keys;
+  for (int k = 0; k < T; k += kCondStep) keys.push_back(k);
+  if (keys.back() != T - 1) keys.push_back(T - 1);
+  const int KN = int(keys.size()), NK = B * KN, N = B * T;
   SubgoalBatch sb;
-  const int N = B * T;
-  sb.body = nn::Tensor::zeros(nn::Shape{N, kBodyVec});
-  sb.beta.resize(nn::Shape{N, kBetas});
-  sb.points.resize(nn::Shape{N, P, 3});
-  sb.cond.resize(nn::Shape{N, 4});
-  sb.state.assign(size_t(N), BodyState::Standing);
-  sb.boxes.assign(size_t(N), {});
-  sb.index.assign(size_t(N), 0);
+  sb.body = nn::Tensor::zeros(nn::Shape{NK, kBodyVec});
+  sb.beta.resize(nn::Shape{NK, kBetas});
+  sb.points.resize(nn::Shape{NK, P, 3});
+  sb.cond.resize(nn::Shape{NK, 4});
+  sb.state.assign(size_t(NK), BodyState::Standing);
+  sb.boxes.assign(size_t(NK), {});
+  sb.index.assign(size_t(NK), 0);
   const int stride = PB / P;
   for (int i = 0; i < B; ++i) {
     const float* st = b.start.ptr() + size_t(i) * kBodyVec;
-    for (int k = 0; k < T; ++k) {
-      const int row = i * T + k;
+    for (int kk = 0; kk < KN; ++kk) {
+      const int k = keys[size_t(kk)], row = i * KN + kk;
       const float* rv = r.ptr() + (size_t(i) * T + k) * kRouteDim;
       // pelvis = t + J0 and the canonical start pelvis is on the origin, so J0.xz = −t_start.xz
       const Vec3 origin(rv[0] - st[0], 0.f, rv[2] - st[2]);
@@ -99,6 +105,23 @@ nn::Tensor predictRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, cons
       std::copy_n(b.beta.ptr() + size_t(i) * kBetas, kBetas, sb.beta.ptr() + size_t(row) * kBetas);
     }
   }
+  nn::Tensor keyCond;
+  {
+    nn::Tape t;
+    keyCond = cvae.condition(t, sb).value();  // [NK, C]
+  }
+  const int C = keyCond.shape[1];
+  nn::Tensor condAll(nn::Shape{N, C});
+  for (int i = 0; i < B; ++i)
+    for (int k = 0, kk = 0; k < T; ++k) {
+      while (kk + 1 < KN - 1 && keys[size_t(kk + 1)] <= k) ++kk;
+      const int k0 = keys[size_t(kk)], k1 = keys[size_t(std::min(kk + 1, KN - 1))];
+      const float w = k1 > k0 ? float(k - k0) / float(k1 - k0) : 0.f;
+      const float* a0 = keyCond.ptr() + size_t(i * KN + kk) * C;
+      const float* a1 = keyCond.ptr() + size_t(i * KN + std::min(kk + 1, KN - 1)) * C;
+      float* o = condAll.ptr() + size_t(i * T + k) * C;
+      for (int c = 0; c < C; ++c) o[c] = (1.f - w) * a0[c] + w * a1[c];
+    }
   nn::Tensor z = nn::Tensor::zeros(nn::Shape{N, kPoseLatent});
   nn::Tensor zs = nn::Tensor::zeros(nn::Shape{B, kPoseLatent});
   rng.fillNormal(zs);
@@ -107,8 +130,7 @@ nn::Tensor predictRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, cons
   nn::Tensor bodies;
   {
     nn::Tape t;
-    nn::Var cond = cvae.condition(t, sb);
-    bodies = cvae.decode(t, t.constant(z), cond).value();  // [N, 65]
+    bodies = cvae.decode(t, t.constant(z), t.constant(condAll)).value();  // [N, 65]
   }
   nn::Tensor y(nn::Shape{B, T, kBodyVec});
   for (int row = 0; row < N; ++row) {

@@ -33,7 +33,8 @@ SegmentMethod segmentsRetrieval(const MotionBank& bank, const std::string& name 
 /// Route+CVAE (paper §4.3, after Zhang et al. 2020): the route (t, r) of every frame from RouteNet;
 /// the pose (p, h) of every frame from the `ours` SubgoalCVAE conditioned on the scene crop
 /// re-centred on that frame's pelvis floor point and heading. One latent z ~ N(0, I) per segment
-/// (from `seed` and the segment's start body), shared by its 60 frames. Canonical only (ours route).
+/// (from `seed` and the segment's start body), shared by its 60 frames. The CVAE condition is computed
+/// at every 6th frame and the last and interpolated linearly in between. Canonical only (ours route).
 SegmentMethod segmentsRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, std::uint64_t seed,
                                 const std::string& name = "Route+CVAE");
 /// The Route+CVAE prediction for one batch (used by segmentsRouteCvae and the reconstruction table).
