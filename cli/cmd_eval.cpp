@@ -110,16 +110,23 @@ struct Table {
     return s + "\n";
   }
   std::string csv() const {
-    auto q = [](const std::string& c) {
-      std::string v = c;
-      for (size_t p = 0; (p = v.find(" ± ", p)) != std::string::npos;) v.replace(p, 4, ",");  // "m ± s" → two cells
-      return v.find_first_of(",\"") != std::string::npos && v == c ? "\"" + v + "\"" : v;
-    };
+    // "m ± s" cells become two columns "<header>" and "<header> sd"
+    auto q = [](const std::string& v) { return v.find_first_of(",\"") != std::string::npos ? "\"" + v + "\"" : v; };
+    std::vector<bool> split(header.size(), false);
+    for (auto& r : rows)
+      for (size_t i = 0; i < r.size() && i < header.size(); ++i)
+        if (r[i].find(" ± ") != std::string::npos) split[i] = true;
     std::string s;
-    for (size_t i = 0; i < header.size(); ++i) s += (i ? "," : "") + q(header[i]);
+    for (size_t i = 0; i < header.size(); ++i) s += (i ? "," : "") + q(header[i]) + (split[i] ? "," + q(header[i] + " sd") : "");
     s += "\n";
     for (auto& r : rows) {
-      for (size_t i = 0; i < r.size(); ++i) s += (i ? "," : "") + q(r[i]);
+      for (size_t i = 0; i < r.size(); ++i) {
+        std::string a = r[i], b = "";
+        const size_t p = a.find(" ± ");
+        if (p != std::string::npos) b = a.substr(p + std::string(" ± ").size()), a = a.substr(0, p);
+        else if (i < split.size() && split[i]) b = a;  // "–" in both
+        s += (i ? "," : "") + q(a) + (i < split.size() && split[i] ? "," + q(b) : "");
+      }
       s += "\n";
     }
     return s;
