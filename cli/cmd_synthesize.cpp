@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
@@ -66,13 +67,21 @@ json runAndWrite(const Scene& sceneIn, const std::string& sceneName, SynthesisRe
   const PreparedScene ps = prepareScene(sceneIn);
   const double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   std::string lastStage;
-  const SynthesisResult res = synthesize(m, ps, body, rq, [&](const std::string& stage, double f) {
-    if (quiet) return;
+  bool drawn = false;
+  SynthesisResult res;
+  try {
+  res = synthesize(m, ps, body, rq, [&](const std::string& stage, double f) {
+    if (quiet || f <= 0) return;  // nothing before planning succeeded: its errors stay one line
+    drawn = true;
     const int w = 30, n = int(std::lround(f * w));
     std::fprintf(stderr, "\rsynthesize [%s%s] %3d%%  %-16s", std::string(size_t(n), '#').c_str(), std::string(size_t(w - n), '.').c_str(),
                  int(std::lround(100 * f)), stage.c_str());
     lastStage = stage;
   });
+  } catch (...) {
+    if (drawn) std::fprintf(stderr, "\n");  // the error line goes below the progress bar
+    throw;
+  }
   if (!quiet) std::fprintf(stderr, "\n");
   const SynthesisScores sc = scoreSynthesis(body, ps, rq, res);
   if (!out.glb.empty()) {
@@ -148,6 +157,8 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         --end x,z[,heading_deg] [--via \"x,z;x,z\"] [--action walk|sit|lie] [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
         "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--interp] [--json]\n"
+        "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
+        "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
         "  sub-goal bodies from the CVAE; 2-second segments from RouteNet + PoseNet; optimized against\n"
         "  the scene) and, with --action sit, sits on the seat nearest to end. Headings in degrees about\n"
@@ -159,7 +170,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   }
   Args a(argv, {"json", "no-optimize", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
-          "models", "model", "candidates"},
+          "models", "model", "candidates", "stages"},
          "synthesize");
   if (a.has("scene") == a.has("room")) throw Error("synthesize: give exactly one of --scene FILE or --room SEED");
   if (!a.has("start") || !a.has("end")) throw Error("synthesize: --start x,z and --end x,z are required");
@@ -176,6 +187,21 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   rq.candidates = a.integer("candidates", 6, 1, 64);
   rq.optimize = !a.has("no-optimize");
   rq.useNetworks = !a.has("interp");
+  if (a.has("stages")) {
+    // "iterations,lr,contact,collision,smooth,foot;..." (design §9 weights per stage)
+    rq.optimizer.stages.clear();
+    std::stringstream ss(a.get("stages"));
+    std::string item;
+    while (std::getline(ss, item, ';')) {
+      MotionStage st;
+      if (std::sscanf(item.c_str(), " %d , %f , %f , %f , %f , %f", &st.iterations, &st.lr, &st.contact, &st.collision, &st.smooth, &st.foot) != 6 ||
+          st.iterations < 0 || st.iterations > 10000 || !(st.lr > 0 && st.lr < 10) || !(st.contact >= 0) || !(st.collision >= 0) ||
+          !(st.smooth >= 0) || !(st.foot >= 0))
+        throw Error("--stages: '" + item + "' is not iterations,lr,contact,collision,smooth,foot with sane values");
+      rq.optimizer.stages.push_back(st);
+    }
+    if (rq.optimizer.stages.empty()) throw Error("--stages: no stage given");
+  }
   Scene scene;
   std::string name;
   if (a.has("scene")) {

@@ -34,7 +34,7 @@ std::uint64_t mixSeed(std::uint64_t a, std::uint64_t b) {
 struct Common {
   std::string data, out;
   NetVariant variant = NetVariant::Ours;
-  bool noScene = false, routeTOnly = false, resume = false;
+  bool noScene = false, routeTOnly = false, resume = false, keepBest = false;
   int epochs = 0, batch = 0, threads = 2, seed = 1, limit = 0;
   float lr = 0;
 };
@@ -67,7 +67,7 @@ struct Loop {
   std::function<double(int r, const std::vector<int>& idx, nn::Rng& rng, double epoch)> step;
   // validation loss over the given indices (no gradients)
   std::function<double(const std::vector<int>& idx)> validate;
-  bool keepBest = true;     // result = weights of the best validation epoch (early stopping)
+  bool keepBest = false;    // result = weights of the best validation epoch (--keep-best)
   std::string extraColumn;  // optional second validation metric name
   std::function<double()> extra;
 };
@@ -260,6 +260,7 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
   L.batch = o.batch > 0 ? o.batch : 16;
   L.lr = o.lr > 0 ? o.lr : 1e-3f;
   L.seed = o.seed;
+  L.keepBest = o.keepBest;
   if (L.train.empty()) throw Error("train " + name + ": the dataset has no training segments");
   std::vector<std::unique_ptr<RouteNet>> routes;
   std::vector<std::unique_ptr<PoseNet>> poses;
@@ -350,11 +351,20 @@ nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel
   L.name = name;
   L.title = "train " + name;
   L.train = limited(d.subgoalIndices(Split::Train), o.limit);
+  // Seated (and floor, lying) sub-goals are ~6 % of the samples; repeat them so every batch sees
+  // some and the scene condition is worth learning (without it the CVAE never sat at a seat).
+  {
+    const std::vector<int> base = L.train;
+    for (int i : base)
+      if (d.subgoals[size_t(i)].state != BodyState::Standing)
+        for (int r = 1; r < 8; ++r) L.train.push_back(i);
+  }
   L.val = limited(d.subgoalIndices(Split::Validation), o.limit);
-  L.epochs = o.epochs > 0 ? o.epochs : 20;
+  L.epochs = o.epochs > 0 ? o.epochs : 15;
   L.batch = o.batch > 0 ? o.batch : 16;
   L.lr = o.lr > 0 ? o.lr : 5e-4f;
   L.seed = o.seed;
+  L.keepBest = o.keepBest;
   if (L.train.empty()) throw Error("train " + name + ": the dataset has no training sub-goals");
   auto nets = makeReplicas<SubgoalCVAE>(cfg, o.threads, mixSeed(std::uint64_t(o.seed), 14));
   L.replicas = storesOf(nets);
@@ -414,17 +424,20 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
         "usage: longmotion train %s [--model paper|ours] [--data FILE] [--epochs N] [--batch B] [--lr LR]\n"
-        "              [--threads T] [--seed S] [--out DIR] [--no-scene] [--route-t-only] [--resume] [--limit N]\n"
+        "              [--threads T] [--seed S] [--out DIR] [--no-scene] [--route-t-only] [--resume] [--keep-best]\n"
+        "              [--limit N]\n"
         "  Trains %s on the dataset FILE (default out/dataset.safetensors; `train all` builds it first\n"
         "  when missing, from $LONGMOTION_DATA or ../shared/data). Writes DIR/<kind>_<model>[_noscene].safetensors\n"
         "  (float16, default DIR = models), per-epoch checkpoints in DIR/checkpoints (--resume continues\n"
         "  from them), DIR/logs/<name>.csv and .svg. `all` trains, for each model, route, pose (on the\n"
         "  frozen route), cvae and base, the no-scene and t-only ablations of ours, and evaluates on the\n"
-        "  test subjects (DIR/logs/recon_test.md, .json). --limit N uses only N samples per split.\n",
+        "  test subjects (DIR/logs/recon_test.md, .json). --limit N uses only N samples per split.\n"
+        "  --keep-best keeps the epoch with the lowest validation loss (the validation subject only walks,\n"
+        "  so by default the last epoch is kept).\n",
         kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());
     return 0;
   }
-  Args a(argv, {"no-scene", "route-t-only", "resume"},
+  Args a(argv, {"no-scene", "route-t-only", "resume", "keep-best"},
          {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior"}, "train " + kind);
   Common o;
   o.data = a.get("data", "out/dataset.safetensors");
@@ -433,6 +446,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   o.noScene = a.has("no-scene");
   o.routeTOnly = a.has("route-t-only");
   o.resume = a.has("resume");
+  o.keepBest = a.has("keep-best");
   o.epochs = a.integer("epochs", 0, 0, 100000);
   o.batch = a.integer("batch", 0, 0, 4096);
   o.lr = float(a.number("lr", 0, 0, 1));

@@ -140,8 +140,8 @@ BOOST_AUTO_TEST_CASE(cli_synthesize_json_and_errors) {
   const std::string dir = std::string(LM_BINARY_DIR) + "/synth_cli";
   fs::create_directories(dir);
   const Room& r = room7();
-  char args[512];
-  std::snprintf(args, sizeof args, "synthesize --room 7 --start %.3f,%.3f --end %.3f,%.3f --json --out '%s/m.glb' --motion-json '%s/m.json' --npz '%s/m.npz' --bvh '%s/m.bvh' --png '%s/m.png'",
+  char args[4096];
+  std::snprintf(args, sizeof args, "synthesize --models '" LM_SOURCE_DIR "/models' --room 7 --start %.3f,%.3f --end %.3f,%.3f --json --out '%s/m.glb' --motion-json '%s/m.json' --npz '%s/m.npz' --bvh '%s/m.bvh' --png '%s/m.png'",
                 r.room.targets[0].x(), r.room.targets[0].z(), r.room.targets.back().x(), r.room.targets.back().z(), dir.c_str(), dir.c_str(),
                 dir.c_str(), dir.c_str(), dir.c_str());
   clirun::Result res = clirun::run(args, "synth_cli");
@@ -153,7 +153,7 @@ BOOST_AUTO_TEST_CASE(cli_synthesize_json_and_errors) {
   for (const char* bad : {"synthesize --room 7 --start 1,1", "synthesize --room 7 --start nan,1 --end 1,1",
                           "synthesize --room 7 --start 1,1 --end 1,1 --action fly", "synthesize --scene /nonexistent.glb --start 1,1 --end 2,2",
                           "synthesize --room 7 --start -9,-9 --end 1,1"}) {
-    clirun::Result b = clirun::run(std::string(bad) + " --out '" + dir + "/bad.glb'", "synth_cli_bad");
+    clirun::Result b = clirun::run(std::string(bad) + " --models '" LM_SOURCE_DIR "/models' --out '" + dir + "/bad.glb'", "synth_cli_bad");
     BOOST_TEST(b.code == 2, bad);
     BOOST_TEST(b.err.find("longmotion: error:") == 0, b.err);
     BOOST_TEST(std::count(b.err.begin(), b.err.end(), '\n') == 1, b.err);

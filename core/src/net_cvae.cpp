@@ -1,5 +1,7 @@
 // SubgoalCVAE: a body at a sub-goal from a latent and the scene around it (design §1 step 1, §9).
 // Contract in networks.h.
+#include <cmath>
+
 #include "longmotion/networks.h"
 #include "longmotion/nn/ops.h"
 
@@ -11,7 +13,7 @@ namespace {
 // The paper's residual blocks are 1024 wide; ours keep the width and halve the hidden layer
 // (the committed weights stay within the size budget; measured no worse, see models/README.md).
 int hiddenOf(const NetConfig& c) { return c.variant == NetVariant::Paper ? 1024 : 4 * c.channels; }
-int condInputs(const NetConfig& c) { return (c.useScene ? 256 : 0) + (c.variant == NetVariant::Paper ? 9 : 4) + kBetas; }
+int condInputs(const NetConfig& c) { return (c.useScene ? 256 : 0) + (c.variant == NetVariant::Paper ? 9 : kCvaeCondDim) + kBetas; }
 }  // namespace
 
 SubgoalCVAE::SubgoalCVAE(const NetConfig& c, uint64_t seed) : cfg_(c) {

@@ -56,6 +56,12 @@ BodyParams paramsOf(const BodyVec& v, const PosePrior& prior, const Eigen::Matri
 }
 }  // namespace
 
+MotionOptimizerOptions synthesisOptimizerDefaults() {
+  MotionOptimizerOptions o;
+  o.stages = {{20, 0.01f, 1.f, 2.f, 5.f, 0.f}, {50, 0.01f, 0.5f, 1.f, 5.f, 3.f}};
+  return o;
+}
+
 const char* endActionName(EndAction a) { return a == EndAction::Walk ? "walk" : a == EndAction::Sit ? "sit" : "lie"; }
 
 EndAction parseEndAction(const std::string& s, const std::string& what) {
@@ -138,8 +144,27 @@ const Affordance* nearestSeat(const Scene& scene, const Eigen::Vector2f& p, floa
 
 SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& ps, const BodyModel& body,
                            const SynthesisRequest& rq, const SynthesisProgress& progress) {
+  SegmentMethod m;
+  if (rq.useNetworks) {
+    if (!models.route || !models.pose) throw Error("synthesize: models are not loaded");
+    m.name = "RouteNet + PoseNet";
+    m.world = models.route->config().variant == NetVariant::Paper;
+    m.points = models.route->config().points;
+    const RouteNet* r = models.route.get();
+    const PoseNet* q = models.pose.get();
+    m.predict = [r, q](const SegmentBatch& b) { return predictSegments(*r, *q, b); };
+  } else {
+    m.name = "linear interpolation";
+    m.predict = [](const SegmentBatch& b) { return b.interp; };
+  }
+  return synthesizeWith(models, ps, body, rq, m, progress);
+}
+
+SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScene& ps, const BodyModel& body,
+                               const SynthesisRequest& rq, const SegmentMethod& method, const SynthesisProgress& progress) {
   validateRequest(rq);
-  if (!models.prior || !models.route || !models.pose || !models.cvae) throw Error("synthesize: models are not loaded");
+  if (!models.prior || !models.cvae) throw Error("synthesize: models are not loaded");
+  if (!method.predict) throw Error("synthesize: segment method '" + method.name + "' has no predictor");
   const auto t0 = Clock::now();
   auto report = [&](const char* stage, double f) { if (progress) progress(stage, f); };
   SynthesisResult res;
@@ -161,7 +186,19 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
   stops.push_back(sit ? sit->approach : rq.end);
   std::vector<Subgoal> goals;
   for (size_t leg = 0; leg + 1 < stops.size(); ++leg) {
-    PlannedPath p = planPath(ps.walk, stops[leg], stops[leg + 1]);
+    PlannedPath p;
+    try {
+      p = planPath(ps.walk, stops[leg], stops[leg + 1]);
+    } catch (const Error& e) {
+      // the planner names the leg's own endpoints "start" / "end": say which request point it was
+      std::string msg = e.what();
+      const bool toVia = leg + 1 < stops.size() - 1, fromVia = leg > 0;
+      const std::string endName = toVia ? "via point " + std::to_string(leg + 1) : (sit ? "the seat's approach point" : "end");
+      const std::string startName = fromVia ? "via point " + std::to_string(leg) : "start";
+      if (msg.rfind("end ", 0) == 0) msg = endName + msg.substr(3);
+      else if (msg.rfind("start ", 0) == 0) msg = startName + msg.substr(5);
+      throw Error("request: " + msg);
+    }
     const std::vector<Subgoal> g = placeSubgoals(p, rq.spacing);
     goals.insert(goals.end(), g.begin(), g.end());
     if (res.path.points.empty()) res.path = p;
@@ -202,13 +239,14 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
   const float standPelvis = rest.y();
   const NetConfig& cc = models.cvae->config();
   const bool cvaePaper = cc.variant == NetVariant::Paper;
-  const int K = rq.candidates;
+  // Sitting needs more candidates: a seated sample that fits the seat is rarer than a standing one.
+  const int K = sit ? std::max(rq.candidates, 24) : rq.candidates;
   SubgoalBatch sb;
-  const int B = N * K, P = cc.points;
+  const int B = N, P = cc.points;  // one row per sub-goal; its K samples share the condition
   sb.body = nn::Tensor::zeros(nn::Shape{B, kBodyVec});
   sb.beta.resize(nn::Shape{B, kBetas});
   sb.points.resize(nn::Shape{B, P, 3});
-  sb.cond.resize(nn::Shape{B, 4});
+  sb.cond.resize(nn::Shape{B, kCvaeCondDim});
   sb.state.assign(size_t(B), BodyState::Standing);
   sb.boxes.assign(size_t(B), {});
   sb.index.assign(size_t(B), 0);
@@ -225,8 +263,8 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
     spec.headingDeg = f.headingDeg;
     spec.count = P;
     cropPoints(ps.contacts, spec, rq.seed * 7919u + uint64_t(i), cw, pts);
-    for (int k = 0; k < K; ++k) {
-      const int row = i * K + k;
+    {
+      const int row = i;
       std::copy_n(rq.beta.data(), kBetas, sb.beta.ptr() + size_t(row) * kBetas);
       float* dst = sb.points.ptr() + size_t(row) * P * 3;
       for (int q = 0; q < P; ++q) {
@@ -234,8 +272,9 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
         if (cvaePaper) c = fromCanonical(c, f.origin, f.headingDeg);
         dst[3 * q] = c.x(), dst[3 * q + 1] = c.y(), dst[3 * q + 2] = c.z();
       }
-      float* cond = sb.cond.ptr() + size_t(row) * 4;
-      cond[0] = 0, cond[1] = 0, cond[2] = 0, cond[3] = 1;  // at the crop origin, facing +Z
+      // at the crop origin, facing +Z, in the state the request asks for there
+      cvaeCondition(sb.cond.ptr() + size_t(row) * kCvaeCondDim, 0.f, 0.f, 0.f,
+                    sit && i == N - 1 ? BodyState::Seated : BodyState::Standing);
       if (cvaePaper) {  // the reference conditions on the body's t and 6D r in the world
         float* b = sb.body.ptr() + size_t(row) * kBodyVec;
         const Vec3 t = f.origin - Vec3(rest.x(), ps.sdf.floorY(), rest.z());
@@ -245,7 +284,7 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
     }
   }
   nn::Rng rng(rq.seed);
-  const nn::Tensor samples = sampleSubgoals(*models.cvae, sb, &rng);
+  const nn::Tensor samples = sampleSubgoalsTiled(*models.cvae, sb, K, rng);
   const auto& soles = body.contactParts.at("left_foot_sole");
   const auto& soles2 = body.contactParts.at("right_foot_sole");
   const auto& glute = body.contactParts.at("gluteus");
@@ -257,7 +296,13 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
     for (int k = 0; k < K; ++k) {
       BodyVec v = Eigen::Map<const BodyVec>(samples.ptr() + size_t(i * K + k) * kBodyVec);
       if (!cvaePaper) v = bodyVecToWorld(v, frames[size_t(i)], rest);
-      // The planner decides where the pelvis is: snap the floor position of the sample to it.
+      // The planner decides where the pelvis is and where the body faces: snap the sample's
+      // floor position and heading to them (its height, tilt and posture stay the CVAE's).
+      {
+        const Mat3 R = rot6dToMatrix<float>(v.data() + 3);
+        const float h = headingOf<float>(R);
+        matrixToRot6d<float>(Mat3(rotationY<float>(frames[size_t(i)].headingDeg * kRadPerDeg - h) * R), v.data() + 3);
+      }
       BodyParams p = paramsOf(v, prior, rq.beta);
       p.t.x() = frames[size_t(i)].origin.x() - rest.x();
       p.t.z() = frames[size_t(i)].origin.z() - rest.z();
@@ -289,10 +334,9 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
   // ---------------------------------------------------------------- segments (RouteNet + PoseNet)
   report("segments", 0.15);
   auto t2 = Clock::now();
-  const NetConfig& rc = models.route->config();
-  const bool segPaper = rc.variant == NetVariant::Paper;
+  const bool segPaper = method.world;
   SegmentBatch seg;
-  const int PS = rc.points;
+  const int PS = method.points;
   seg.start.resize(nn::Shape{S, kBodyVec});
   seg.end.resize(nn::Shape{S, kBodyVec});
   seg.interp.resize(nn::Shape{S, kSegT, kBodyVec});
@@ -326,7 +370,10 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
       dst[3 * q] = c.x(), dst[3 * q + 1] = c.y(), dst[3 * q + 2] = c.z();
     }
   }
-  const nn::Tensor pred = rq.useNetworks ? predictSegments(*models.route, *models.pose, seg) : seg.interp;
+  const nn::Tensor pred = method.predict(seg);
+  if (pred.shape != seg.interp.shape)
+    throw Error("synthesize: segment method '" + method.name + "' returned shape " + pred.shape.str() + ", expected " +
+                seg.interp.shape.str());
   // chain: body 0, 60 frames, body 1, 60 frames, …, body N−1
   std::vector<MotionFrame> mf;
   mf.reserve(size_t(S * (kSegT + 1) + 1));
@@ -351,12 +398,25 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
   push(goalBodies.back());
   res.seconds.segments = since(t2);
 
-  // contact parts: feet everywhere; the seated end of a sit (pelvis low in the last segment)
+  // Contact parts per frame: only the stance foot (the lower ankle, both when both are within
+  // 4 cm of the lowest) — pulling a swing foot to the floor drags it along and is what foot
+  // skating measures; the seated end of a sit adds gluteus and thighs.
   res.contactParts.assign(mf.size(), kContactFeet);
+  {
+    const std::vector<BodyParams> init = decodeMotionFrames(prior, mf, rq.beta);
+    for (size_t f = 0; f < init.size(); ++f) {
+      bodyForward(body, init[f], ws, ForwardOptions{false});
+      const float l = ws.joints(7, 1), r = ws.joints(8, 1);
+      std::uint32_t bits = 0;
+      if (l <= r + 0.04f) bits |= kContactLeftFoot;
+      if (r <= l + 0.04f) bits |= kContactRightFoot;
+      res.contactParts[f] = bits;
+    }
+  }
   if (sit) {
     const int lastStart = res.subgoalFrames[size_t(S - 1)];
     for (int f = lastStart; f < int(mf.size()); ++f)
-      if (mf[size_t(f)].t.y() + rest.y() - floorY < 0.8f * standPelvis) res.contactParts[size_t(f)] = kContactSeated;
+      if (mf[size_t(f)].t.y() + rest.y() - floorY < 0.8f * standPelvis) res.contactParts[size_t(f)] |= kContactSeated;
     res.contactParts.back() = kContactSeated;
   }
 

@@ -86,7 +86,10 @@ CvaeLossParts cvaeLoss(nn::Tape& t, const SubgoalCVAE& net, const SubgoalBatch& 
   Var z = nn::reparameterize(mu, logvar, rng);
   Var y = net.decode(t, z, cond);
   p.kl = nn::mean(nn::klDiagGaussian(mu, logvar));
-  auto l1 = [&](int off, int len) { return nn::l1Loss(nn::slice(y, 1, off, len), nn::slice(x, 1, off, len)); };
+  // L1 summed over each block's dimensions (mean over the batch), so it weighs against the KL,
+  // which is summed over the 32 latent dimensions; with per-element means the KL won and the
+  // posterior collapsed (μ ≈ 0, the decoder ignored its condition).
+  auto l1 = [&](int off, int len) { return nn::scale(nn::l1Loss(nn::slice(y, 1, off, len), nn::slice(x, 1, off, len)), float(len)); };
   p.rec = l1(9, kPoseLatent) + nn::scale(l1(0, 3), 0.5f) + l1(3, 6) + nn::scale(l1(9 + kPoseLatent, 2 * kHandPca), 0.1f);
   p.total = nn::scale(p.kl, w.kl) + nn::scale(p.rec, w.rec);
   if (w.penetration > 0 || w.contact > 0) {
@@ -126,6 +129,18 @@ nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng
   nn::Tensor z = nn::Tensor::zeros(nn::Shape{b.size(), kPoseLatent});
   if (rng) rng->fillNormal(z);
   return net.decode(t, t.constant(z), cond).value();
+}
+
+nn::Tensor sampleSubgoalsTiled(const SubgoalCVAE& net, const SubgoalBatch& b, int K, nn::Rng& rng) {
+  nn::Tape t;
+  const nn::Tensor c = net.condition(t, b).value();
+  const int B = b.size(), C = c.shape[1];
+  nn::Tensor tiled(nn::Shape{B * K, C});
+  for (int i = 0; i < B; ++i)
+    for (int k = 0; k < K; ++k) tiled.data.row(i * K + k) = c.data.row(i);
+  nn::Tensor z(nn::Shape{B * K, kPoseLatent});
+  rng.fillNormal(z);
+  return net.decode(t, t.constant(z), t.constant(tiled)).value();
 }
 
 void accumulateRecon(const BodyModel& model, const PosePrior& prior, const SegmentBatch& b, const nn::Tensor& pred,

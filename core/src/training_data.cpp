@@ -170,6 +170,11 @@ void interpolateSegment(const BodyVec& a, const BodyVec& b, std::vector<BodyVec>
   }
 }
 
+void cvaeCondition(float* out, float x, float z, float headingRad, BodyState state) {
+  out[0] = x, out[1] = z, out[2] = std::sin(headingRad), out[3] = std::cos(headingRad);
+  for (int k = 0; k < 4; ++k) out[4 + k] = int(state) == k ? 1.f : 0.f;
+}
+
 namespace {
 // Crop points: a random subset (training) or every stride-th (deterministic).
 void fillPoints(const float* src, int P, int count, nn::Rng* rng, const Vec3& origin, float headingDeg, bool world,
@@ -228,7 +233,7 @@ void makeSubgoalBatch(const TrainingData& d, const std::vector<int>& idx, const 
   batch.body.resize(nn::Shape{B, kBodyVec});
   batch.beta.resize(nn::Shape{B, kBetas});
   batch.points.resize(nn::Shape{B, P, 3});
-  batch.cond.resize(nn::Shape{B, 4});
+  batch.cond.resize(nn::Shape{B, kCvaeCondDim});
   batch.state.resize(size_t(B));
   batch.boxes.resize(size_t(B));
   BodyWorkspace ws = makeWorkspace(model);
@@ -241,8 +246,7 @@ void makeSubgoalBatch(const TrainingData& d, const std::vector<int>& idx, const 
     std::copy_n(s.beta.data(), kBetas, batch.beta.ptr() + size_t(i) * kBetas);
     const Vec3 pelvis = rest + b.segment<3>(0);
     const float h = headingOf<float>(rot6dToMatrix<float>(b.data() + 3));
-    float* c = batch.cond.ptr() + size_t(i) * 4;
-    c[0] = pelvis.x(), c[1] = pelvis.z(), c[2] = std::sin(h), c[3] = std::cos(h);
+    cvaeCondition(batch.cond.ptr() + size_t(i) * kCvaeCondDim, pelvis.x(), pelvis.z(), h, s.state);
     batch.state[size_t(i)] = s.state;
     const auto& world = d.recipeBoxes.at(size_t(s.recipes[size_t(k)]));
     batch.boxes[size_t(i)].clear();

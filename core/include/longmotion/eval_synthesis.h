@@ -13,16 +13,6 @@
 
 namespace lm {
 
-/// A segment stage: the batch of the sub-goal pairs (start, end, interp, crop points, β; in the
-/// canonical segment frame, or in the world when `world`) → [S, 60, 65] in-between bodies in the
-/// same frame. `points` = crop points per segment put in the batch.
-struct SegmentMethod {
-  std::string name;
-  bool world = false;
-  int points = 512;
-  std::function<nn::Tensor(const SegmentBatch&)> predict;
-};
-
 /// Linear interpolation (t, p, h lerped, r slerped) of the sub-goal bodies.
 SegmentMethod segmentsLinear();
 /// RouteNet + PoseNet (either variant; no-scene and t-only ablations are just other weights).
@@ -39,11 +29,5 @@ SegmentMethod segmentsRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, 
                                 const std::string& name = "Route+CVAE");
 /// The Route+CVAE prediction for one batch (used by segmentsRouteCvae and the reconstruction table).
 nn::Tensor predictRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, const SegmentBatch& b, nn::Rng& rng);
-
-/// synthesize(models, scene, body, request) with the segment stage replaced by `method`
-/// (request.useNetworks is ignored). models needs prior and cvae (route / pose are not used).
-SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScene& scene, const BodyModel& body,
-                               const SynthesisRequest& request, const SegmentMethod& method,
-                               const SynthesisProgress& progress = {});
 
 }  // namespace lm

@@ -128,7 +128,7 @@ class BaseNet {
 
 /// Sub-goal CVAE (design §9 sizes for both variants; they differ in the condition):
 /// condition paper = [scene 256, t + 6D r of the body 9, β 10] → 512;
-///           ours  = [scene 256, (x, z, sin h, cos h) 4, β 10] → 512.
+///           ours  = [scene 256, cvae condition 8 (above), β 10] → 512.
 class SubgoalCVAE {
  public:
   SubgoalCVAE(const NetConfig& c, uint64_t seed);

@@ -64,6 +64,9 @@ const char* endActionName(EndAction a);
 /// "walk" / "sit" / "lie"; throws lm::Error naming `what` otherwise.
 EndAction parseEndAction(const std::string& s, const std::string& what);
 
+/// The optimizer settings synthesis uses by default (see SynthesisRequest::optimizer).
+MotionOptimizerOptions synthesisOptimizerDefaults();
+
 struct SynthesisRequest {
   Eigen::Vector2f start = Eigen::Vector2f::Zero();   ///< floor (x, z)
   std::optional<float> startHeadingDeg;              ///< none: along the route
@@ -76,7 +79,12 @@ struct SynthesisRequest {
   int candidates = 6;             ///< CVAE samples per sub-goal; the best by collision + contact is kept
   bool optimize = true;           ///< run the MotionOptimizer
   bool useNetworks = true;        ///< false: linear interpolation between the sub-goal bodies (baseline)
-  MotionOptimizerOptions optimizer;
+  /// Default: two stages at lr 0.01 with a 10× heavier smoothness term and E_foot 3 (stage 1:
+  /// 20 it, contact 1, collision 2, smooth 5; stage 2: 50 it, 0.5, 1, 5, foot 3). The reference's
+  /// weights (MotionOptimizerOptions' defaults: lr 0.02, smooth 0.5) leave Adam's per-step noise in
+  /// the motion: on the demo walk they give jerk 1130 m/s³ and foot skating 0.96 m/s, these 311 and
+  /// 0.72 (captured walks: 140–310 and 0.2–0.3).
+  MotionOptimizerOptions optimizer = synthesisOptimizerDefaults();
   SubgoalOptions spacing;         ///< sub-goal spacing along the route
   int maxSegments = 60;           ///< refuse longer requests (each segment is 2 s)
 };
@@ -108,6 +116,22 @@ using SynthesisProgress = std::function<void(const std::string& stage, double fr
 /// weights that have no lying data; a route needing more than maxSegments segments.
 SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& scene, const BodyModel& body,
                            const SynthesisRequest& request, const SynthesisProgress& progress = {});
+
+/// A segment stage: the batch of the sub-goal pairs (start, end, interp, crop points, β; in the
+/// canonical segment frame, or in the world when `world`) → [S, 60, 65] in-between bodies in the
+/// same frame. `points` = crop points per segment put in the batch.
+struct SegmentMethod {
+  std::string name;
+  bool world = false;
+  int points = 512;
+  std::function<nn::Tensor(const SegmentBatch&)> predict;
+};
+
+/// synthesize(models, scene, body, request) with the segment stage replaced by `method`
+/// (request.useNetworks is ignored). models needs prior and cvae (route / pose are not used).
+SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScene& scene, const BodyModel& body,
+                               const SynthesisRequest& request, const SegmentMethod& method,
+                               const SynthesisProgress& progress = {});
 
 /// Nearest seat affordance to a floor point (within maxDistance m of its centre on the floor);
 /// nullptr when none.

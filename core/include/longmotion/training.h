@@ -25,7 +25,7 @@ nn::Var baseLoss(nn::Tape& t, const BaseNet& net, const SegmentBatch& b);
 
 struct CvaeLossWeights {
   float kl = 0.1f;            ///< design §9 (annealed by the caller)
-  float rec = 0.1f;           ///< on (L1 p + 0.5 L1 t + L1 r + 0.1 L1 h)
+  float rec = 0.1f;           ///< on (L1 p + 0.5 L1 t + L1 r + 0.1 L1 h), each L1 summed over its block
   float penetration = 0.01f;  ///< Σ over body vertices of max(0, −SDF) (m), per body
   /// mean over the active contact vertices of ρ(max(0, SDF)), ρ(d) = d² / (d² + 0.05²). The
   /// reference sums over vertices with weight 0.01; a mean keeps the term in [0, 1] whatever the
@@ -56,6 +56,9 @@ nn::Tensor predictSegmentsBase(const BaseNet& base, const SegmentBatch& b);
 /// Linear interpolation baseline: b.interp.
 /// Sub-goal bodies: z ~ N(0, I) from rng (or z = 0 when rng is null) → [B, 65].
 nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng* rng);
+/// K samples per row of b with the condition (PointNet and all) computed once per row:
+/// → [B·K, 65], row i·K + k is sample k of row i. z drawn from rng in that order.
+nn::Tensor sampleSubgoalsTiled(const SubgoalCVAE& net, const SubgoalBatch& b, int K, nn::Rng& rng);
 
 // ------------------------------------------------------------------ reconstruction metrics (design §8)
 

@@ -90,8 +90,16 @@ struct BatchOptions {
 void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const BodyModel& model,
                       const BatchOptions& o, nn::Rng* rng, SegmentBatch& batch);
 
-/// A batch of sub-goals: body [B, 65], beta [B, 10], points [B, P', 3], cond [B, 4] = (x, z of the
-/// pelvis floor point, sin h, cos h) in the crop frame, state per sample, boxes per sample (crop
+/// Rows of the `ours` CVAE condition (SubgoalBatch::cond): (x, z) of the pelvis floor point and
+/// (sin h, cos h) of the heading in the crop frame, then the intended body state one-hot
+/// (standing, seated, floor, lying). The state is what the request asks for at that sub-goal (the
+/// end of a sit is seated): with seated sub-goals ~4 % of the data, a CVAE that had to infer it
+/// from the scene points alone never sat (0 of 50 held-out seated sub-goals).
+constexpr int kCvaeCondDim = 8;
+void cvaeCondition(float* out, float x, float z, float headingRad, BodyState state);
+
+/// A batch of sub-goals: body [B, 65], beta [B, 10], points [B, P', 3], cond [B, 8] (cvaeCondition
+/// with the sample's own state), state per sample, boxes per sample (crop
 /// frame; or world when o.world).
 struct SubgoalBatch {
   nn::Tensor body, beta, points, cond;
