@@ -32,25 +32,6 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-std::string readAll(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw Error(path + ": cannot open");
-  std::string s;
-  char buf[1 << 16];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
-  std::fclose(f);
-  return s;
-}
-
-template <class Net>
-std::unique_ptr<Net> loadNet(const std::string& path, const std::string& kind) {
-  if (!fs::exists(path)) return nullptr;
-  const std::string bytes = readAll(path);
-  auto net = std::make_unique<Net>(loadNetConfig(bytes, kind, path), 1);
-  nn::decodeParams(net->params(), bytes, path);
-  return net;
-}
 
 std::string fmt(double v, int prec) {
   if (!std::isfinite(v)) return "–";
@@ -424,13 +405,13 @@ int evalAll(const std::vector<std::string>& argv) {
   const BodyModel body = buildMannequin();
   const SynthesisModels sm = SynthesisModels::load(models, NetVariant::Ours);
   const PosePrior& prior = *sm.prior;
-  auto routePaper = loadNet<RouteNet>(models + "/route_paper.safetensors", "route");
-  auto posePaper = loadNet<PoseNet>(models + "/pose_paper.safetensors", "pose");
-  auto baseOurs = loadNet<BaseNet>(models + "/base_ours.safetensors", "base");
-  auto basePaper = loadNet<BaseNet>(models + "/base_paper.safetensors", "base");
-  auto routeNoScene = loadNet<RouteNet>(models + "/route_ours_noscene.safetensors", "route");
-  auto poseNoScene = loadNet<PoseNet>(models + "/pose_ours_noscene.safetensors", "pose");
-  auto routeTOnly = loadNet<RouteNet>(models + "/route_ours_tonly.safetensors", "route");
+  auto routePaper = loadNetIfExists<RouteNet>(models + "/route_paper.safetensors", "route");
+  auto posePaper = loadNetIfExists<PoseNet>(models + "/pose_paper.safetensors", "pose");
+  auto baseOurs = loadNetIfExists<BaseNet>(models + "/base_ours.safetensors", "base");
+  auto basePaper = loadNetIfExists<BaseNet>(models + "/base_paper.safetensors", "base");
+  auto routeNoScene = loadNetIfExists<RouteNet>(models + "/route_ours_noscene.safetensors", "route");
+  auto poseNoScene = loadNetIfExists<PoseNet>(models + "/pose_ours_noscene.safetensors", "pose");
+  auto routeTOnly = loadNetIfExists<RouteNet>(models + "/route_ours_tonly.safetensors", "route");
   std::vector<std::string> missing;
   if (!routePaper || !posePaper) missing.push_back("route_paper/pose_paper");
   if (!baseOurs) missing.push_back("base_ours");

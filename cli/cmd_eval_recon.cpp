@@ -17,25 +17,6 @@ namespace lm::cli {
 namespace {
 namespace fs = std::filesystem;
 
-std::string readAll(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw Error(path + ": cannot open");
-  std::string s;
-  char buf[1 << 16];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
-  std::fclose(f);
-  return s;
-}
-
-template <class Net>
-std::unique_ptr<Net> loadNet(const std::string& path, const std::string& kind) {
-  if (!fs::exists(path)) return nullptr;
-  const std::string bytes = readAll(path);
-  auto net = std::make_unique<Net>(loadNetConfig(bytes, kind, path), 1);
-  nn::decodeParams(net->params(), bytes, path);
-  return net;
-}
 
 const char* groupOf(SegmentClass c) {
   switch (c) {
@@ -94,7 +75,7 @@ int evalRecon(const std::vector<std::string>& argv) {
   std::vector<Method> methods;
   methods.push_back(Method{"linear interpolation", nullptr, nullptr, nullptr, true});
   auto addPair = [&](const std::string& label, const std::string& r, const std::string& p) {
-    Method m{label, loadNet<RouteNet>(models + "/" + r + ".safetensors", "route"), loadNet<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false};
+    Method m{label, loadNetIfExists<RouteNet>(models + "/" + r + ".safetensors", "route"), loadNetIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false};
     if (m.route && m.pose) methods.push_back(std::move(m));
   };
   addPair("paper RouteNet + PoseNet", "route_paper", "pose_paper");
@@ -102,7 +83,7 @@ int evalRecon(const std::vector<std::string>& argv) {
   addPair("ours, no scene", "route_ours_noscene", "pose_ours_noscene");
   addPair("ours, RouteNet t only", "route_ours_tonly", "pose_ours");
   for (const std::string v : {"paper", "ours"}) {
-    Method m{v + " BaseNet", nullptr, nullptr, loadNet<BaseNet>(models + "/base_" + v + ".safetensors", "base"), false};
+    Method m{v + " BaseNet", nullptr, nullptr, loadNetIfExists<BaseNet>(models + "/base_" + v + ".safetensors", "base"), false};
     if (m.base) methods.push_back(std::move(m));
   }
 
@@ -151,7 +132,7 @@ int evalRecon(const std::vector<std::string>& argv) {
         "samples (m). Sit: seated sub-goals whose sample has a gluteus vertex within 5 cm of a seat surface.\n\n"
         "| model | penetration % | APD m | seated sub-goals | sit rate |\n|---|---|---|---|---|\n";
   for (const std::string v : {"paper", "ours"}) {
-    auto net = loadNet<SubgoalCVAE>(models + "/cvae_" + v + ".safetensors", "cvae");
+    auto net = loadNetIfExists<SubgoalCVAE>(models + "/cvae_" + v + ".safetensors", "cvae");
     if (!net) continue;
     BatchOptions bo;
     bo.points = net->config().points;

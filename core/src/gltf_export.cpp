@@ -17,13 +17,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <sstream>
-#ifndef __EMSCRIPTEN__
-#include <filesystem>
-#include <unistd.h>
-#endif
 
+#include "longmotion/atomic_write.h"
 #include "longmotion/rotations.h"
 
 namespace lm {
@@ -364,31 +360,7 @@ std::string encodeGlb(const GlbContent& content) {
 }
 
 void writeGlb(const std::string& path, const GlbContent& content) {
-  const std::string bytes = encodeGlb(content);
-#ifndef __EMSCRIPTEN__
-  {
-    std::error_code ec;
-    std::filesystem::path parent = std::filesystem::path(path).parent_path();
-    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  }
-  const std::string tmp = path + ".tmp" + std::to_string(static_cast<long>(getpid()));
-#else
-  const std::string tmp = path + ".tmp";
-#endif
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw Error(path + ": cannot write file");
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    f.close();
-    if (!f) {
-      std::remove(tmp.c_str());
-      throw Error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw Error(path + ": cannot rename the temporary file into place");
-  }
+  writeFileAtomically(path, encodeGlb(content));
 }
 
 }  // namespace lm

@@ -1,6 +1,8 @@
 // Shared pieces of the learned stages: variants, configs, scene encoder, temporal decoder,
 // weight files. Contract in networks.h.
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "longmotion/networks.h"
@@ -117,6 +119,16 @@ void saveNet(const nn::ParamStore& ps, const NetConfig& c, const std::string& ki
   meta["kind"] = kind;
   meta["config"] = c.toJson();
   nn::saveParams(ps, path, float16 ? nn::Dtype::F16 : nn::Dtype::F32, meta);
+}
+
+bool netFileExists(const std::string& path) { return std::ifstream(path, std::ios::binary).good(); }
+
+std::string readNetFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw Error(path + ": cannot open");
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
 }
 
 NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const std::string& source) {

@@ -22,6 +22,7 @@
 #include <string>
 
 #include "longmotion/nn/layers.h"
+#include "longmotion/nn/safetensors.h"
 #include "longmotion/training_data.h"
 
 namespace lm {
@@ -149,10 +150,25 @@ class SubgoalCVAE {
   nn::ResBlock enc1_, enc2_, dec1_, dec2_;
 };
 
+bool netFileExists(const std::string& path);
+
 /// Weights with the config in the metadata ("config", "kind" = route|pose|base|cvae).
 void saveNet(const nn::ParamStore& ps, const NetConfig& c, const std::string& kind, const std::string& path,
              bool float16, const std::map<std::string, std::string>& extra = {});
 /// Reads the config of a weight file (throws lm::Error naming the file for a wrong kind).
 NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const std::string& source);
+
+/// Whole file as bytes; throws lm::Error "<path>: cannot open".
+std::string readNetFile(const std::string& path);
+/// A network rebuilt from its weight file (config from the metadata), or nullptr when the file
+/// does not exist. Throws lm::Error naming the file for a wrong kind or mismatching tensors.
+template <class Net>
+std::unique_ptr<Net> loadNetIfExists(const std::string& path, const std::string& kind) {
+  if (!netFileExists(path)) return nullptr;
+  const std::string bytes = readNetFile(path);
+  auto net = std::make_unique<Net>(loadNetConfig(bytes, kind, path), 1);
+  nn::decodeParams(net->params(), bytes, path);
+  return net;
+}
 
 }  // namespace lm
