@@ -487,13 +487,7 @@ int evalAll(const std::vector<std::string>& argv) {
         accumulateRecon(body, prior, b, pred, rm);
         // neighbour v2v: input start vs first generated frame, last generated frame vs input end
         auto verts = [&](const float* v, const float* beta) {
-          BodyParams p;
-          p.t = Eigen::Map<const Vec3>(v);
-          p.r = Eigen::Map<const Vec6>(v + 3);
-          p.pose = prior.decodePose(Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(v + 9));
-          p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(v + 9 + kPoseLatent);
-          p.beta = Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(beta);
-          bodyForward(body, p, ws, ForwardOptions{true});
+          bodyForward(body, bodyParamsOf(v, prior, Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(beta)), ws, ForwardOptions{true});
           return Points(ws.vertices);
         };
         for (int s = 0; s < b.size(); ++s) {

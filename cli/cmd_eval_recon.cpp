@@ -152,13 +152,8 @@ int evalRecon(const std::vector<std::string>& argv) {
         const nn::Tensor y = sampleSubgoals(*net, b, &rng);
         for (int s = 0; s < b.size(); ++s) {
           const float* v = y.ptr() + size_t(s) * kBodyVec;
-          BodyParams p;
-          p.t = Eigen::Map<const Vec3>(v);
-          p.r = Eigen::Map<const Vec6>(v + 3);
-          p.pose = prior.decodePose(Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(v + 9));
-          p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(v + 9 + kPoseLatent);
-          p.beta = Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(b.beta.ptr() + size_t(s) * kBetas);
-          bodyForward(body, p, ws, ForwardOptions{true});
+          bodyForward(body, bodyParamsOf(v, prior, Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(b.beta.ptr() + size_t(s) * kBetas)),
+                      ws, ForwardOptions{true});
           int inside = 0;
           for (int q = 0; q < body.numVertices(); ++q)
             if (boxUnionSdf(b.boxes[size_t(s)], ws.vertices.row(q).transpose()) < 0) ++inside;

@@ -90,31 +90,10 @@ json runAndWrite(const Scene& sceneIn, const std::string& sceneName, SynthesisRe
     if (out.subgoals) go.subgoalFrames = res.subgoalFrames;
     writeMotionGlb(out.glb, body, res.motion, go);
   }
-  json j;
-  j["scene"] = sceneName;
-  j["action"] = endActionName(rq.action);
-  j["frames"] = res.motion.numFrames();
-  j["seconds"] = r4(res.motion.seconds());
-  j["segments"] = int(res.subgoalFrames.size()) - 1;
-  j["route_length_m"] = r4(res.path.length);
-  j["non_collision"] = r4(sc.nonCollision);
-  j["contact"] = r4(sc.contact);
-  j["penetration_mean"] = r4(sc.penetrationMean);
-  j["penetration_max"] = r4(sc.penetrationMax);
-  j["foot_skate_mps"] = r4(sc.footSkateMps);
-  j["jerk_mps3"] = r4(sc.jerk);
-  j["goal_err_m"] = r4(sc.goalErrM);
-  if (res.sit) {
-    j["sit_success"] = sc.sitSuccess;
-    j["sit_gluteus_sdf_m"] = r4(sc.sitGluteusSdf);
-  }
-  if (rq.optimize) {
-    j["energy_before"] = {{"collision", res.before.collision}, {"foot", res.before.foot}, {"contact", res.before.contact}, {"smooth", res.before.smooth}};
-    j["energy_after"] = {{"collision", res.after.collision}, {"foot", res.after.foot}, {"contact", res.after.contact}, {"smooth", res.after.smooth}};
-  }
-  j["timings_s"] = {{"body", r4(bodySeconds)}, {"scene_prep", r4(prepSeconds)}, {"sdf", r4(ps.sdfSeconds)}, {"contact_index", r4(ps.contactSeconds)},
-                    {"walkable", r4(ps.walkSeconds)}, {"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)},
-                    {"segments", r4(res.seconds.segments)}, {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
+  json j = json::parse(synthesisSummaryJson(sceneName, rq, res, sc));
+  for (auto [k, v] : {std::pair<const char*, double>{"body", bodySeconds}, {"scene_prep", prepSeconds}, {"sdf", ps.sdfSeconds},
+                      {"contact_index", ps.contactSeconds}, {"walkable", ps.walkSeconds}})
+    j["timings_s"][k] = r4(v);
   j["model"] = netVariantName(variant);
   if (!out.motionJson.empty()) {
     MotionDocument doc;

@@ -290,36 +290,10 @@ lm::SynthesisRequest parseRequest(const val& q) {
   return r;
 }
 
-double r4(double x) { return std::round(x * 1e4) / 1e4; }
 
 // The same summary keys as `longmotion synthesize --json` (rounded the same way).
 json summarize(const ResultHandle& h, const lm::SynthesisScores& sc) {
-  const lm::SynthesisResult& res = h.result;
-  json j;
-  j["scene"] = h.scene->name;
-  j["action"] = lm::endActionName(h.request.action);
-  j["frames"] = res.motion.numFrames();
-  j["seconds"] = r4(res.motion.seconds());
-  j["segments"] = int(res.subgoalFrames.size()) - 1;
-  j["route_length_m"] = r4(res.path.length);
-  j["non_collision"] = r4(sc.nonCollision);
-  j["contact"] = r4(sc.contact);
-  j["penetration_mean"] = r4(sc.penetrationMean);
-  j["penetration_max"] = r4(sc.penetrationMax);
-  j["foot_skate_mps"] = r4(sc.footSkateMps);
-  j["jerk_mps3"] = r4(sc.jerk);
-  j["goal_err_m"] = r4(sc.goalErrM);
-  if (res.sit) {
-    j["sit_success"] = sc.sitSuccess;
-    j["sit_gluteus_sdf_m"] = r4(sc.sitGluteusSdf);
-  }
-  if (h.request.optimize) {
-    j["energy_before"] = {{"collision", res.before.collision}, {"foot", res.before.foot}, {"contact", res.before.contact}, {"smooth", res.before.smooth}};
-    j["energy_after"] = {{"collision", res.after.collision}, {"foot", res.after.foot}, {"contact", res.after.contact}, {"smooth", res.after.smooth}};
-  }
-  j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
-                    {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
-  return j;
+  return json::parse(lm::synthesisSummaryJson(h.scene->name, h.request, h.result, sc));
 }
 
 val synthesize(int modelsId, int sceneId, val request, val progress) {

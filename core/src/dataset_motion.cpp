@@ -261,6 +261,16 @@ BodyParams fromCanonicalParams(const BodyParams& p, const CanonicalFrame& f, con
   return q;
 }
 
+BodyParams bodyParamsOf(const float* v, const PosePrior& prior, const Eigen::Matrix<float, kBetas, 1>& beta) {
+  BodyParams p;
+  p.t = Eigen::Map<const Vec3>(v);
+  p.r = Eigen::Map<const Vec6>(v + 3);
+  p.pose = prior.decodePose(Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(v + 9));
+  p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(v + 9 + kPoseLatent);
+  p.beta = beta;
+  return p;
+}
+
 BodyVec bodyVector(const BodyParams& p, const PosePrior& prior) {
   BodyVec v;
   v.segment<3>(0) = p.t;

@@ -1,8 +1,44 @@
 // Scores of a synthesized motion in its scene. Contract in synthesizer.h.
+#include <cmath>
+#include <nlohmann/json.hpp>
+
 #include "longmotion/metrics.h"
 #include "longmotion/synthesizer.h"
 
 namespace lm {
+
+std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRequest& rq, const SynthesisResult& res,
+                                 const SynthesisScores& sc) {
+  auto r4 = [](double x) { return std::round(x * 1e4) / 1e4; };
+  nlohmann::json j;
+  j["scene"] = sceneName;
+  j["action"] = endActionName(rq.action);
+  j["frames"] = res.motion.numFrames();
+  j["seconds"] = r4(res.motion.seconds());
+  j["segments"] = int(res.subgoalFrames.size()) - 1;
+  j["route_length_m"] = r4(res.path.length);
+  j["non_collision"] = r4(sc.nonCollision);
+  j["contact"] = r4(sc.contact);
+  j["penetration_mean"] = r4(sc.penetrationMean);
+  j["penetration_max"] = r4(sc.penetrationMax);
+  j["foot_skate_mps"] = r4(sc.footSkateMps);
+  j["jerk_mps3"] = r4(sc.jerk);
+  j["goal_err_m"] = r4(sc.goalErrM);
+  if (res.sit) {
+    j["sit_success"] = sc.sitSuccess;
+    j["sit_gluteus_sdf_m"] = r4(sc.sitGluteusSdf);
+  }
+  if (rq.optimize) {
+    auto e = [](const MotionEnergies& m) {
+      return nlohmann::json{{"collision", m.collision}, {"foot", m.foot}, {"contact", m.contact}, {"smooth", m.smooth}};
+    };
+    j["energy_before"] = e(res.before);
+    j["energy_after"] = e(res.after);
+  }
+  j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
+                    {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
+  return j.dump();
+}
 
 SynthesisScores scoreSynthesis(const BodyModel& body, const PreparedScene& ps, const SynthesisRequest& rq,
                                const SynthesisResult& res) {

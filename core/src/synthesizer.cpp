@@ -21,11 +21,8 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::string readFile(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw Error(path + ": cannot open (run `longmotion train all` or check --models)");
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
+  if (!netFileExists(path)) throw Error(path + ": cannot open (run `longmotion train all` or check --models)");
+  return readNetFile(path);
 }
 
 template <class Net>
@@ -45,15 +42,6 @@ float headingOfStep(const FloorXZ& a, const FloorXZ& b) {
   return std::atan2(b.x() - a.x(), b.y() - a.y()) / kRadPerDeg;
 }
 
-BodyParams paramsOf(const BodyVec& v, const PosePrior& prior, const Eigen::Matrix<float, kBetas, 1>& beta) {
-  BodyParams p;
-  p.t = v.segment<3>(0);
-  p.r = v.segment<6>(3);
-  p.pose = prior.decodePose(v.segment<kPoseLatent>(9));
-  p.hands = v.segment<2 * kHandPca>(9 + kPoseLatent);
-  p.beta = beta;
-  return p;
-}
 }  // namespace
 
 MotionOptimizerOptions synthesisOptimizerDefaults() {
@@ -303,7 +291,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
         const float h = headingOf<float>(R);
         matrixToRot6d<float>(Mat3(rotationY<float>(frames[size_t(i)].headingDeg * kRadPerDeg - h) * R), v.data() + 3);
       }
-      BodyParams p = paramsOf(v, prior, rq.beta);
+      BodyParams p = bodyParamsOf(v.data(), prior, rq.beta);
       p.t.x() = frames[size_t(i)].origin.x() - rest.x();
       p.t.z() = frames[size_t(i)].origin.z() - rest.z();
       bodyForward(body, p, ws, ForwardOptions{true});

@@ -150,13 +150,7 @@ void accumulateRecon(const BodyModel& model, const PosePrior& prior, const Segme
   BodyWorkspace ws = makeWorkspace(model);
   const int V = model.numVertices();
   auto pose = [&](const float* v, const float* beta, Points& joints, Points& verts) {
-    BodyParams p;
-    p.t = Eigen::Map<const Vec3>(v);
-    p.r = Eigen::Map<const Vec6>(v + 3);
-    p.pose = prior.decodePose(Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(v + 9));
-    p.hands = Eigen::Map<const Eigen::Matrix<float, 2 * kHandPca, 1>>(v + 9 + kPoseLatent);
-    p.beta = Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(beta);
-    bodyForward(model, p, ws, ForwardOptions{true});
+    bodyForward(model, bodyParamsOf(v, prior, Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(beta)), ws, ForwardOptions{true});
     joints = ws.joints.topRows(22);
     verts.resize((V + vertexStride - 1) / vertexStride, 3);
     for (int i = 0, k = 0; i < V; i += vertexStride, ++k) verts.row(k) = ws.vertices.row(i);

@@ -112,6 +112,8 @@ BodyParams toCanonicalParams(const BodyParams& p, const CanonicalFrame& f, const
 BodyParams fromCanonicalParams(const BodyParams& p, const CanonicalFrame& f, const Vec3& restPelvis);
 /// Body vector (t, r, p = prior.encodeMean(pose), h) of parameters.
 BodyVec bodyVector(const BodyParams& p, const PosePrior& prior);
+/// The inverse: parameters of a body vector (pose = prior.decodePose(p), clean 6D) with β.
+BodyParams bodyParamsOf(const float* bodyVec65, const PosePrior& prior, const Eigen::Matrix<float, kBetas, 1>& beta);
 
 // ------------------------------------------------------------------ scene pairing
 

@@ -157,6 +157,13 @@ SynthesisScores scoreSynthesis(const BodyModel& body, const PreparedScene& scene
 
 #include "longmotion/png_write.h"
 namespace lm {
+/// The summary object of `longmotion synthesize --json` and the JS API's `metrics` (same keys,
+/// values rounded to 4 decimals): scene, action, frames, seconds, segments, route_length_m, the
+/// scores, sit_success / sit_gluteus_sdf_m (sit), energy_before / energy_after (optimized) and
+/// timings_s (plan, subgoals, segments, optimize, synthesize). Callers add their own keys.
+std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRequest& request,
+                                 const SynthesisResult& result, const SynthesisScores& scores);
+
 /// Top view of the scene (scene_topview.h) with the planned route (blue), the pelvis trajectory
 /// (red), sub-goal positions (black dots) and the start (green) / end (magenta).
 RgbImage renderSynthesisTopView(const PreparedScene& scene, const SynthesisResult& result, float pxPerMetre = 60.0f);
