@@ -4,8 +4,8 @@
 // Result: the skinned body from result.toGLB({ scene: false }) played by an AnimationMixer, gray
 // sub-goal bodies, the route and the pelvis path on the floor, metrics, GLB / JSON downloads.
 // Test hook: window.longmotionPage (state, ready, scene, request, lastResult, lastError, timings,
-// floorToClient(x, z)). URL parameters: ?room=SEED (default 7), ?autorun (synthesize the default
-// request as soon as the room is ready).
+// floorToClient(x, z), pickAt(clientX, clientY)). URL parameters: ?room=SEED (default 7), ?autorun
+// (synthesize the default request as soon as the room is ready), ?autoplay=0 (do not start playing).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
@@ -444,6 +444,7 @@ function pickAt(clientX, clientY) {
       const s = nearest(sceneInfo.seats), b = nearest(sceneInfo.beds);
       if (s >= 0) res.seat = s; else if (b >= 0) res.bed = b;
       res.object = o;
+      res.category = sceneInfo.objects[o]?.category ?? null;
     }
   }
   return res;
@@ -671,7 +672,7 @@ async function showResult(r, request) {
   page.results += 1;
   page.timings.glbLoad = { ms: performance.now() - t0 };
   seek(0);
-  play();
+  if (params.get('autoplay') !== '0') play();
   firstFramePending = performance.now();
   setStatus(`Motion: ${r.frames} frames (${r.metrics.seconds.toFixed(1)} s), ${r.metrics.action}; synthesized in ${r.seconds.toFixed(2)} s.`);
   setState('idle');
