@@ -34,6 +34,7 @@ const page = window.longmotionPage = {
   crossOriginIsolated: self.crossOriginIsolated === true,
   floorToClient: (x, z, y) => worldToClient(new THREE.Vector3(x, y ?? floorY, z)),
   playback: () => ({ playing, time: playTime, frame: currentFrame() }),
+  affordances: () => ({ seats: sceneInfo?.seats ?? [], beds: sceneInfo?.beds ?? [] }),
 };
 
 // ------------------------------------------------------------------ three.js set-up
@@ -758,7 +759,11 @@ $('file-input').addEventListener('change', async () => {
   if (f) await loadFile(f);
   $('file-input').value = '';
 });
-for (const id of ['up-axis', 'scale']) $(id).addEventListener('change', () => { if (sceneSource?.kind === 'file' && page.state === 'idle') loadBytes(sceneSource); });
+// a changed up axis or scale reloads an opened file
+for (const id of ['up-axis', 'scale']) $(id).addEventListener('change', () => {
+  const s = sceneSource;
+  if (s?.kind === 'file' && page.state === 'idle' && (s.up !== $('up-axis').value || s.scale !== Number($('scale').value))) loadBytes(s);
+});
 
 let dragDepth = 0;
 document.addEventListener('dragenter', (e) => { if (e.dataTransfer?.types?.includes('Files')) { dragDepth += 1; $('drop-overlay').hidden = false; } });

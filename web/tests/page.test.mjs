@@ -237,3 +237,140 @@ test('default request, then start and end by canvas clicks: motion, frames, non-
   assert.deepEqual(problems, []);
   await p.close();
 });
+
+test('dropped furniture GLB, a bed, a malformed file, an unreachable goal, cancel: errors in the page, which stays usable', { skip, timeout: 150000 }, async (t) => {
+  tStep = Date.now();
+  const { p, problems } = await openPage('?autoplay=0');
+  await waitFor(p, () => window.longmotionPage.ready || window.longmotionPage.lastError, null, 90000);
+  assert.equal(await hook(p, () => window.longmotionPage.lastError), null);
+  step(t, 'page ready');
+  const scenes = () => hook(p, () => window.longmotionPage.scenes);
+  const errors = () => hook(p, () => window.longmotionPage.errors);
+  const bannerText = () => hook(p, () => (document.getElementById('error').hidden ? null : document.getElementById('error-text').textContent));
+
+  // 1. a GLB written by our CLI (room 3, one mesh per object), dropped on the canvas
+  if (existsSync(cli)) {
+    const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-web-'));
+    const file = path.join(dir, 'room3.glb');
+    const summary = JSON.parse(execFileSync(cli, ['inspect', 'scene', '--room', '3', '--parametric', '--out', file, '--json'], { encoding: 'utf8' }));
+    const n = await scenes();
+    await hook(p, ([b64, name]) => {
+      const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+      const dt = new DataTransfer();
+      dt.items.add(new File([bytes], name, { type: 'model/gltf-binary' }));
+      const canvas = document.querySelector('#view canvas');
+      for (const type of ['dragenter', 'dragover', 'drop']) canvas.dispatchEvent(new DragEvent(type, { dataTransfer: dt, bubbles: true, cancelable: true }));
+    }, [readFileSync(file).toString('base64'), 'room3.glb']);
+    await waitFor(p, (n) => window.longmotionPage.scenes > n || window.longmotionPage.lastError, n);
+    const sc = await hook(p, () => window.longmotionPage.scene);
+    assert.equal(await bannerText(), null);
+    assert.equal(sc.name, 'room3.glb');
+    assert.equal(sc.objects, summary.object_count);
+    assert.equal(sc.triangles, summary.triangles);
+    assert.equal(sc.seats, summary.seats.length);
+    const text = await p.textContent('#scene-info');
+    assert.ok(text.includes(`${summary.object_count} objects, ${summary.triangles} triangles`), text);
+    assert.equal(await hook(p, () => window.longmotionPage.request), null, 'a new scene clears the request');
+    await p.screenshot({ path: path.join(outDir, 'dropped-glb.png') });
+    step(t, 'dropped a CLI-written GLB');
+  }
+
+  // 2. a furniture GLB from the shared data (a Kenney bed, scale 0.69) through the file input;
+  //    clicking the bed asks for 'lie', which these weights answer with a clear error
+  if (existsSync(sharedBed)) {
+    await p.fill('#scale', '0.69');
+    const n = await scenes();
+    await p.setInputFiles('#file-input', sharedBed);
+    await waitFor(p, (n) => window.longmotionPage.scenes > n || window.longmotionPage.lastError, n);
+    const sc = await hook(p, () => window.longmotionPage.scene);
+    assert.equal(await bannerText(), null);
+    assert.equal(sc.name, 'bedDouble.glb');
+    assert.ok(sc.triangles > 0 && sc.objects >= 1);
+    if (sc.beds > 0) {
+      const c = sc;
+      const b = await hook(p, () => window.longmotionPage.affordances().beds[0]);
+      await p.click('#mode-end');
+      const q = await hook(p, (b) => { const c = window.longmotionPage.floorToClient(b.center[0], b.center[2], b.center[1] + 0.012); return { ...c, hit: window.longmotionPage.pickAt(c.x, c.y) }; }, b);
+      assert.equal(q.hit?.bed, 0, JSON.stringify(q));
+      await p.mouse.click(q.x, q.y);
+      const rq = await hook(p, () => window.longmotionPage.request);
+      assert.equal(await p.inputValue('#action'), 'lie');
+      assert.equal(rq, null, 'no start yet');
+      // start: on the floor beside the bed
+      await p.click('#mode-start');
+      const s = await floorPixel(p, c.boundsMax[0] + 0.7, (c.boundsMin[2] + c.boundsMax[2]) / 2);
+      await p.mouse.click(s.x, s.y);
+      const out = await clickSynthesize(p);
+      assert.match(out.error ?? '', /lie/);
+      await p.screenshot({ path: path.join(outDir, 'bed-lie-error.png') });
+    }
+    await p.fill('#scale', '1');
+    step(t, 'shared-data bed: lie → error');
+  }
+
+  // 3. a malformed file: random bytes named x.glb → an error in the page, the scene stays
+  const before = await hook(p, () => window.longmotionPage.scene?.name ?? null);
+  const nErr = await errors();
+  await p.setInputFiles('#file-input', { name: 'x.glb', mimeType: 'model/gltf-binary', buffer: crypto.createHash('sha512').update('x').digest() });
+  await waitFor(p, (n) => window.longmotionPage.errors > n, nErr);
+  const bad = await bannerText();
+  assert.match(bad ?? '', /x\.glb/);
+  assert.equal(await hook(p, () => window.longmotionPage.state), 'idle');
+  assert.equal(await hook(p, () => window.longmotionPage.scene?.name ?? null), before, 'the previous scene stays');
+  await p.screenshot({ path: path.join(outDir, 'error-malformed.png') });
+  t.diagnostic(`malformed file: ${bad}`);
+  step(t, 'malformed file');
+
+  // 4. generate room 7 again: the default request is prefilled
+  let n = await scenes();
+  await p.fill('#room-seed', '7');
+  await p.click('#btn-room');
+  await waitFor(p, (n) => window.longmotionPage.scenes > n && window.longmotionPage.state === 'idle', n);
+  assert.equal(await bannerText(), null, 'a new action clears the banner');
+  const info = await hook(p, () => window.longmotionPage.scene);
+  assert.equal(info.name, 'room 7');
+  assert.equal((await hook(p, () => window.longmotionPage.request)).action, 'sit');
+  step(t, 'generated room 7');
+
+  // 5. an unreachable end (outside the room) → the planner's error
+  await p.click('#mode-end');
+  let q = await floorPixel(p, info.boundsMax[0] + 1.2, (info.boundsMin[2] + info.boundsMax[2]) / 2);
+  if (!q.visible) q = await floorPixel(p, info.boundsMin[0] - 1.2, (info.boundsMin[2] + info.boundsMax[2]) / 2);
+  assert.ok(q.visible, 'a floor point outside the room is on screen');
+  await p.mouse.click(q.x, q.y);
+  const unreachable = await clickSynthesize(p);
+  assert.match(unreachable.error ?? '', /walkable|reach/);
+  t.diagnostic(`unreachable end: ${unreachable.error}`);
+  step(t, 'unreachable end');
+
+  // 6. the sofa again (click the seat), synthesize and cancel during the optimization
+  const seats = await hook(p, () => window.longmotionPage.affordances().seats);
+  await p.click('#mode-end');
+  q = await hook(p, (b) => { const c = window.longmotionPage.floorToClient(b.center[0], b.center[2], b.center[1] + 0.012); return { ...c, hit: window.longmotionPage.pickAt(c.x, c.y) }; }, seats[0]);
+  assert.equal(q.hit?.seat, 0, JSON.stringify(q));
+  await p.mouse.click(q.x, q.y);
+  assert.equal(await p.inputValue('#action'), 'sit');
+  const nCancel = await hook(p, () => window.longmotionPage.cancelled);
+  await p.click('#btn-synth');
+  await waitFor(p, () => /optimize/.test(document.getElementById('progress-label').textContent), null, 60000);
+  await p.click('#btn-cancel');
+  await waitFor(p, (n) => window.longmotionPage.cancelled > n && window.longmotionPage.state === 'idle', nCancel, 30000);
+  assert.equal(await bannerText(), null, 'cancelling is not an error');
+  assert.match(await p.textContent('#status'), /Cancelled/);
+  step(t, 'cancelled a synthesis');
+
+  // 7. the page still works: a quick synthesis (2 candidates, no optimizer)
+  await p.click('#options summary');
+  await p.fill('#candidates', '2');
+  await p.uncheck('#optimize');
+  const ok = await clickSynthesize(p);
+  assert.equal(ok.error, null);
+  assert.ok(ok.result.frames > 0 && ok.result.action === 'sit');
+  assert.equal(ok.result.request.candidates, 2);
+  assert.equal(ok.result.request.optimize, false);
+  await p.waitForTimeout(200);
+  await p.screenshot({ path: path.join(outDir, 'after-errors.png') });
+  step(t, 'synthesized after the errors');
+  assert.deepEqual(problems, []);
+  await p.close();
+});
