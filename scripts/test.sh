@@ -9,4 +9,4 @@ if [ ! -f build-wasm/build.ninja ]; then
   emcmake cmake -S . -B build-wasm -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 fi
 cmake --build build-wasm -j "$(nproc)"
-node --test wasm/tests/*.test.mjs tests/js/*.test.mjs
+node --test wasm/tests/*.test.mjs tests/js/*.test.mjs web/tests/*.test.mjs

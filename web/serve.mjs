@@ -63,7 +63,8 @@ export function startServer({ port = Number(process.env.PORT ?? 8080), host = '1
     let url;
     try { url = new URL(req.url, 'http://127.0.0.1'); } catch { return send(400, 'bad request\n'); }
     if (url.pathname === '/' || url.pathname === '/web') return send(302, '', { location: '/web/' + url.search });
-    let file = resolvePath(url.pathname, root);
+    // the raw path, not url.pathname: the URL parser would silently resolve '..' segments
+    let file = resolvePath(req.url.split(/[?#]/)[0], root);
     if (typeof file === 'number') return send(file, `${file === 403 ? 'forbidden' : file === 400 ? 'bad request' : 'not found'}\n`);
     let st;
     try {
