@@ -32,10 +32,11 @@ function setScene(s) {
 }
 
 function stature(beta) {
-  // rest pose: zero translation, identity 6D rotations (first two columns of I), zero hands
+  // rest pose: zero translation, identity rotations (6D = the first two columns of I, flattened
+  // row by row: 1 0 / 0 1 / 0 0), zero hands; stature = height of the rest body
   const p = new Float32Array(169);
-  p[3] = 1; p[7] = 1;
-  for (let j = 0; j < 21; ++j) { p[9 + 6 * j] = 1; p[9 + 6 * j + 4] = 1; }
+  p[3] = 1; p[6] = 1;
+  for (let j = 0; j < 21; ++j) { p[9 + 6 * j] = 1; p[9 + 6 * j + 3] = 1; }
   for (let i = 0; i < 10; ++i) p[159 + i] = beta[i] ?? 0;
   const v = lm.poseBody(p).vertices;
   let lo = Infinity, hi = -Infinity;

@@ -187,12 +187,23 @@ test('default request, then start and end by canvas clicks: motion, frames, non-
     }
   }
   step(t, 'start, end, via by clicks');
+  // body shape: stature slider (beta 0) → the label in metres from the rest body, and the request
+  const st0 = await hook(p, () => window.longmotionPage.stature);
+  assert.ok(Math.abs(st0 - 1.73) < 0.01, `default stature ${st0}`);
+  await hook(p, () => { const el = document.getElementById('beta-0'); el.value = '1.5'; el.dispatchEvent(new Event('input')); });
+  await waitFor(p, (s) => window.longmotionPage.stature !== s, st0);
+  const st1 = await hook(p, () => window.longmotionPage.stature);
+  assert.ok(st1 > st0 + 0.05 && st1 < 2.2, `stature at beta0 = 1.5: ${st1}`);
+  assert.equal(await p.textContent('#stature-label'), `${st1.toFixed(2)} m`);
+  rq = await hook(p, () => window.longmotionPage.request);
+  assert.equal(rq.beta[0], 1.5);
   const out = await clickSynthesize(p);
   step(t, 'synthesized the clicked request');
   assert.equal(out.error, null, `clicked request failed: ${out.error} (${JSON.stringify(rq)})`);
   const r = out.result;
   assert.equal(r.action, 'walk');
   assert.deepEqual(r.request.start, rq.start);
+  assert.equal(r.request.beta[0], 1.5);
   assert.ok(r.frames > 0 && r.frames === r.metrics.frames);
   assert.ok(Math.abs(r.frames - (r.seconds * 30 + 1)) <= 1.01, `frames ${r.frames} vs seconds ${r.seconds}`);
   assert.equal(r.clipFrames, r.frames);
