@@ -88,7 +88,7 @@ export function startServer({ port = Number(process.env.PORT ?? 8080), host = '1
     }
     res.writeHead(200, headers);
     if (req.method === 'HEAD') { res.end(); return; }
-    const s = createReadStream(file);
+    const s = createReadStream(file, { highWaterMark: 1 << 20 }); // 1 MB chunks: the weights are 12 MB
     s.on('error', () => res.destroy());
     s.on('end', () => onResponse?.({ url: req.url, status: 200, bytes: st.size, file }));
     s.pipe(res);
