@@ -1,6 +1,7 @@
 // Promise-based client of worker.js: call(type, args, transfer, onProgress) → the reply, or an
 // Error with the worker's message (name LongMotionError for the package's errors). restart()
 // terminates the worker (every pending call rejects with CancelledError) and starts a new one.
+// onCrash(message) is called when the worker dies or reports a fatal (wasm abort) error.
 
 export class CancelledError extends Error {
   constructor(message = 'cancelled') {
@@ -34,6 +35,7 @@ export class CoreClient {
         const err = new Error(d.error);
         if (d.errorName) err.name = d.errorName;
         p.reject(err);
+        if (d.fatal) this.onCrash?.(d.error);
       }
     };
     w.onerror = (e) => {

@@ -578,14 +578,14 @@ $('btn-cancel').onclick = () => {
   $('progress-label').textContent = 'cancelling…';
   if (cancelFlag) {
     Atomics.store(cancelFlag, 0, 1); // onProgress returns false at the next report
-    cancelTimer = setTimeout(() => restartCore(), 4000); // a stage that reports nothing for long: restart
+    cancelTimer = setTimeout(() => restartCore('Cancelled (the worker was restarted).'), 4000); // a stage that reports nothing for long
   } else {
-    restartCore();
+    restartCore('Cancelled (the worker was restarted).');
   }
 };
 
 // Terminates the worker and starts a fresh one, then shows the same scene again.
-async function restartCore() {
+async function restartCore(doneText) {
   core.restart();
   setState('busy');
   setStatus('Restarting the worker…');
@@ -593,6 +593,7 @@ async function restartCore() {
     await core.call('init');
     setState('idle');
     await reloadSource();
+    if (doneText) setStatus(doneText);
   } catch (e) {
     showError(e);
   } finally {

@@ -117,7 +117,9 @@ self.onmessage = (e) => {
       const { reply, transfer = [] } = await handlers[type](args, id);
       postMessage({ id, ok: true, ...reply }, transfer);
     } catch (err) {
-      postMessage({ id, ok: false, error: (err && err.message) || String(err), errorName: err && err.name });
+      // an abort of the wasm module (out of memory, a trap) leaves it unusable: the page restarts us
+      const fatal = err instanceof WebAssembly.RuntimeError || /^(Aborted|RuntimeError)/.test(String(err && err.message));
+      postMessage({ id, ok: false, error: (err && err.message) || String(err), errorName: err && err.name, fatal });
     }
   });
 };
