@@ -162,35 +162,38 @@ function showScene(reply) {
   floorY = floorObj ? floorObj.boundsMax[1] : (info.boundsMin[1] <= 0 && info.boundsMax[1] >= 0 ? 0 : info.boundsMin[1]);
 
   // split into opaque furniture/floor and see-through walls; non-indexed so faces get flat colours
-  const parts = { solid: { pos: [], col: [], obj: [] }, wall: { pos: [], col: [], obj: [] } };
   const colors = objects.map((o, i) => categoryColor(o.category, i));
   const unknown = new THREE.Color(0xb0aaa0);
   const nTri = indices.length / 3;
+  const isWall = (o) => o >= 0 && o < objects.length && (objects[o].category === 'wall' || objects[o].category === 'ceiling');
+  let nWall = 0;
+  for (let t = 0; t < nTri; ++t) if (isWall(faceObject[t])) ++nWall;
+  const part = (n) => ({ pos: new Float32Array(9 * n), col: new Float32Array(9 * n), obj: new Int32Array(n), n: 0 });
+  const parts = { solid: part(nTri - nWall), wall: part(nWall) };
   for (let t = 0; t < nTri; ++t) {
     const o = faceObject[t];
-    const cat = o >= 0 && o < objects.length ? objects[o].category : '';
-    const part = cat === 'wall' || cat === 'ceiling' ? parts.wall : parts.solid;
+    const p = isWall(o) ? parts.wall : parts.solid;
     const c = o >= 0 && o < colors.length ? colors[o] : unknown;
     for (let k = 0; k < 3; ++k) {
-      const v = indices[3 * t + k];
-      part.pos.push(positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]);
-      part.col.push(c.r, c.g, c.b);
+      const v = indices[3 * t + k], at = 9 * p.n + 3 * k;
+      p.pos[at] = positions[3 * v]; p.pos[at + 1] = positions[3 * v + 1]; p.pos[at + 2] = positions[3 * v + 2];
+      p.col[at] = c.r; p.col[at + 1] = c.g; p.col[at + 2] = c.b;
     }
-    part.obj.push(o);
+    p.obj[p.n++] = o;
   }
   pickMeshes = [];
   for (const [key, part] of Object.entries(parts)) {
-    if (!part.pos.length) continue;
+    if (!part.n) continue;
     const g = new THREE.BufferGeometry();
-    g.setAttribute('position', new THREE.Float32BufferAttribute(part.pos, 3));
-    g.setAttribute('color', new THREE.Float32BufferAttribute(part.col, 3));
+    g.setAttribute('position', new THREE.BufferAttribute(part.pos, 3));
+    g.setAttribute('color', new THREE.BufferAttribute(part.col, 3));
     g.computeVertexNormals();
     const m = key === 'wall'
       ? new THREE.MeshStandardMaterial({ color: 0xe6e1d8, transparent: true, opacity: 0.22, depthWrite: false, side: THREE.DoubleSide })
       : new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.9, metalness: 0, side: THREE.DoubleSide, polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1 });
     const mesh = new THREE.Mesh(g, m);
     mesh.name = key;
-    mesh.userData.faceObject = Int32Array.from(part.obj);
+    mesh.userData.faceObject = part.obj;
     mesh.renderOrder = key === 'wall' ? 2 : 0;
     sceneGroup.add(mesh);
     if (key === 'solid') pickMeshes.push(mesh);
@@ -806,7 +809,7 @@ requestAnimationFrame(frame);
 // ------------------------------------------------------------------ start-up
 
 window.addEventListener('keydown', (e) => {
-  if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+  if (e.target instanceof Element && e.target.closest('input, select, textarea, button, summary, a')) return; // their own keys
   if (e.key === ' ' && motion) { e.preventDefault(); playing ? pause() : play(); }
   if (e.key === 'Escape' && page.state === 'synthesizing') $('btn-cancel').click();
 });
