@@ -6,7 +6,8 @@
 //     JSON downloads, 'lie' shown as an error; screenshots in out/web/.
 //  2. a furniture GLB dropped (DataTransfer on the canvas; written by the CLI), a shared-data bed
 //     through the file input (if ../shared/data is there: bed → lie → error), a malformed x.glb,
-//     an unreachable end, a cancelled synthesis, then generate room + synthesize still works.
+//     a scene too large for the distance field, an unreachable end, a cancelled synthesis, then
+//     generate room + synthesize still works.
 // Skipped when Chromium, playwright-core, the weights or the wasm build are missing.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -331,6 +332,16 @@ test('dropped furniture GLB, a bed, a malformed file, an unreachable goal, cance
   await p.screenshot({ path: path.join(outDir, 'error-malformed.png') });
   t.diagnostic(`malformed file: ${bad}`);
   step(t, 'malformed file');
+  // a scene too large for the distance field (a 900 m floor) → the core's clear error
+  const nErr2 = await errors();
+  const huge = 'v 0 0 0\nv 900 0 0\nv 900 0 900\nv 0 0 900\nv 1 0 1\nv 2 0 1\nv 1 1 2\nf 1 2 3\nf 1 3 4\nf 5 6 7\n';
+  await p.setInputFiles('#file-input', { name: 'huge.obj', mimeType: 'text/plain', buffer: Buffer.from(huge) });
+  await waitFor(p, (n) => window.longmotionPage.errors > n, nErr2);
+  const tooLarge = await bannerText();
+  assert.match(tooLarge ?? '', /^huge\.obj: .*exceeds/);
+  assert.equal(await hook(p, () => window.longmotionPage.scene?.name ?? null), before, 'the previous scene stays');
+  t.diagnostic(`scene too large: ${tooLarge}`);
+  step(t, 'scene too large');
 
   // 4. generate room 7 again: the default request is prefilled
   let n = await scenes();
