@@ -375,6 +375,14 @@ test('dropped furniture GLB, a bed, a malformed file, an unreachable goal, cance
   const nCancel = await hook(p, () => window.longmotionPage.cancelled);
   await p.click('#btn-synth');
   await waitFor(p, () => /optimize/.test(document.getElementById('progress-label').textContent), null, 60000);
+  // the page stays responsive while the worker computes: round trips and a progress fraction
+  const rt = Date.now();
+  const prog = await hook(p, () => ({ v: document.getElementById('progress').value, state: window.longmotionPage.state }));
+  const rtMs = Date.now() - rt;
+  assert.equal(prog.state, 'synthesizing');
+  assert.ok(prog.v > 0 && prog.v < 1, JSON.stringify(prog));
+  assert.ok(rtMs < 2000, `main thread round trip during synthesis: ${rtMs} ms`);
+  t.diagnostic(`main-thread round trip during synthesis: ${rtMs} ms, progress ${prog.v.toFixed(2)}`);
   await p.click('#btn-cancel');
   await waitFor(p, (n) => window.longmotionPage.cancelled > n && window.longmotionPage.state === 'idle', nCancel, 30000);
   assert.equal(await bannerText(), null, 'cancelling is not an error');
