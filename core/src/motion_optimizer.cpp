@@ -23,6 +23,9 @@ using nn::Var;
 
 constexpr int kVars = 3 + 6 + kPoseLatent + 2 * kHandPca;  // 65
 constexpr int kLeftAnkle = 7, kRightAnkle = 8;
+constexpr float kColScale = 100.f;  // E_col: summed depth per 100 sample vertices
+constexpr float kColSoft = 0.005f;  // m: quadratic zone of the penetration penalty
+constexpr float kL1Delta = 1e-3f;    // Charbonnier width of E_input
 constexpr float kPriorSlope = 0.2f;  // PosePrior's LeakyReLU (pose_prior.h)
 constexpr const char* kPartNames[kContactPartCount] = {"left_foot_sole", "right_foot_sole", "gluteus", "back",
                                                        "thighs", "left_hand", "right_hand"};
@@ -77,6 +80,11 @@ class Engine {
   }
 
   std::vector<nn::Parameter*> params() { return {&T_, &R_, &Z_, &H_}; }
+  /// The variables Adam moves: the hand PCA only on request (see MotionOptimizerOptions::hands).
+  std::vector<nn::Parameter*> optimized() {
+    if (opt_.hands) return params();
+    return {&T_, &R_, &Z_};
+  }
   int frames() const { return F_; }
   bool anchored(int f) const { return anchored_[f] != 0; }
 
@@ -201,6 +209,7 @@ class Engine {
     // ---- collision
     if (pb_.sdf) {
       double sum = 0, frac = 0;
+      const double S = double(sample_.size());
       for (int f = 0; f < F_; ++f) {
         double s = 0;
         hits_.clear();
@@ -217,15 +226,23 @@ class Engine {
           Vec3 g;
           const float d = pb_.sdf->distance(x, g);
           c.x = x, c.d = d;
-          if (d < 0) s -= d, hits_.push_back({i, g});
+          if (d < 0) {
+            // |d|, rounded to d²/2h within kColSoft of the surface: no kink where a vertex enters
+            const float a = -d;
+            if (a < kColSoft)
+              s += a * a / (2 * kColSoft), hits_.push_back({i, (a / kColSoft) * g});
+            else
+              s += a - kColSoft / 2, hits_.push_back({i, g});
+          }
         }
         const int n = int(hits_.size());
         if (n == 0) continue;
-        sum += s / n;
-        frac += double(n) / sample_.size();
-        // the penetrating set is held fixed: d/dx of mean |d| over it is −∇d / n
+        // penetration depth summed per 100 sample vertices: continuous in the vertices (a mean
+        // over the penetrating ones only jumps whenever a vertex crosses the surface)
+        sum += kColScale * s / S;
+        frac += double(n) / S;
         if (wantGrad && st.collision != 0) {
-          const float w = st.collision / float(n * F_);
+          const float w = st.collision * kColScale / float(S * F_);
           for (const Hit& h : hits_) grad(f, h.i) -= w * h.g;
         }
       }
@@ -263,7 +280,7 @@ class Engine {
           for (int i : part_[k]) {
             const Vec3 x = point(f, i);
             Vec3& near = nearest_[std::size_t(f) * V_ + i];
-            if (requery) near = pb_.contacts->nearest(x).point;
+            if (requery) near = pb_.contacts->nearestSurface(x).point;
             const Vec3 dv = x - near;  // the sample is held constant
             const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
             s += q / (q + sig);
@@ -354,9 +371,12 @@ class Engine {
       for (int f = 0; f < F_; ++f) {
         const MotionFrame& in = input_[f];
         auto l1 = [&](nn::Parameter& P, int width, int j, float x0) {
-          const float d = P.value.ptr()[width * f + j] - x0;
-          si += std::abs(d);
-          if (wantGrad && d != 0) P.grad.ptr()[width * f + j] += d > 0 ? wi : -wi;
+          // Charbonnier instead of |d|: the same pull away from 0, but a continuous gradient, so
+          // a variable resting at its input does not flip ±λ each step on rounding noise
+          // (which Adam amplified into cm-scale run-to-run differences).
+          const float d = P.value.ptr()[width * f + j] - x0, q = std::sqrt(d * d + kL1Delta * kL1Delta);
+          si += q - kL1Delta;
+          if (wantGrad) P.grad.ptr()[width * f + j] += wi * d / q;
         };
         for (int j = 0; j < 3; ++j) l1(T_, 3, j, in.t[j]);
         for (int j = 0; j < 6; ++j) l1(R_, 6, j, in.r[j]);
@@ -485,11 +505,13 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
     eng.setFrames(problem.frames);
     res.before = eng.evaluate(options.stages.front(), false, true);
   }
+  // One Adam across the stages (only lr changes): a fresh one would take a sign step, ±lr on
+  // every variable however small its gradient, at each stage start.
+  nn::AdamOptions ao;
+  nn::Adam adam(eng.optimized(), ao);
   for (std::size_t s = 0; s < options.stages.size(); ++s) {
     const MotionStage& st = options.stages[s];
-    nn::AdamOptions ao;
-    ao.lr = st.lr;
-    nn::Adam adam(eng.params(), ao);
+    adam.setLr(st.lr);
     for (int it = 0; it < st.iterations; ++it) {
       MotionEnergies e = eng.evaluate(st, true, it == 0, it);
       e.stage = int(s), e.iteration = it;
@@ -498,7 +520,7 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
       if (options.hardAnchors)
         for (int f = 0; f < eng.frames(); ++f)
           if (eng.anchored(f))
-            for (nn::Parameter* p : eng.params()) p->grad.data.row(f).setZero();
+            for (nn::Parameter* p : eng.optimized()) p->grad.data.row(f).setZero();
       adam.step();
     }
     if (!res.history.empty() && int(s) == int(options.stages.size()) - 1) res.pivot = eng.pivot();

@@ -7,10 +7,12 @@
 //   + λ_prior·E_prior + λ_input·E_input (+ λ_anchor·E_anchor when anchors are soft)
 // with gradients through the body (body_ops.h) and the PosePrior decoder (the decoder weights are
 // read as constants). Terms, all means so the weights do not depend on the sequence length:
-//   E_col    mean over frames of (mean |SDF| of the frame's penetrating sample vertices; 0 if none).
+//   E_col    mean over frames of 100 × the mean over the sample vertices of φ(max(0, −SDF)) (m), with
+//            φ(a) = a²/2h for a < h = 5 mm, a − h/2 beyond (no kink where a vertex enters).
 //   E_cont   mean over frames with an active part of the mean over their active contact vertices of
-//            ρ(d) = s/(s + σ), s = √(d² + 1e-4), d = distance to the nearest ContactIndex sample
-//            (held constant within an iteration).
+//            ρ(d) = s/(s + σ), s = √(d² + 1e-4), d = distance to the closest point on the triangle
+//            of the nearest ContactIndex sample (ContactIndex::nearestSurface; held constant
+//            within an iteration). The sample itself would pull soles onto the 2 cm sample grid.
 //   E_smooth mean over consecutive frame pairs of mean_v |x_{i+1,v} − x_{i,v}|² over the sample
 //            vertices, plus the same over each foot sole's vertices (the reference's motion loss).
 //   E_foot   pivot runs, found at the start of each stage from the ankles (joints 7, 8): at frame i
@@ -23,11 +25,17 @@
 //            the run's middle frame − the run's lowest ankle height)². Sum over frames / F, the
 //            lift part averaged over runs.
 //   E_prior  mean over frames of mean_k p_k².
-//   E_input  mean over frames of mean |x − x_input| over the 65 variables (the reference's 0.1·L1
-//            reconstruction term; keeps unconstrained frames near the network output).
+//   E_input  mean over frames of mean c(x − x_input) over the 65 variables, c(d) = √(d² + δ²) − δ,
+//            δ = 1e-3 (the reference's 0.1·L1 reconstruction term, smoothed at 0; keeps
+//            unconstrained frames near the network output).
 //   anchors  the given frames (sub-goal bodies: first, last, every 61st, …) keep their input values:
 //            hard (their variables are frozen; default) or soft (E_anchor = mean over anchors of
 //            mean_v |x_v − x_v,input|² over the sample vertices, as the reference's start/end loss).
+// Every term is continuous with a continuous gradient, and one Adam runs through all stages (only
+// lr changes), so the result moves smoothly with the input: a 1e-6 m change of the input frames
+// moves the optimized joints by ~1e-4 m, where the mean-over-penetrating normalization, the L1
+// kink, sample-grid contact and a fresh Adam's sign step per stage had made it ~1e-2 m (that
+// amplification is what made WebAssembly and native results differ by cm).
 // Departures from the reference (utils_optimize.py): it SUMS E_col and E_smooth over frames and
 // takes one mean of ρ over all contact vertices of all frames with one fixed part list; here every
 // term is a per-frame mean (normalized by frame / pair / run counts) and the contact parts are chosen
@@ -99,6 +107,8 @@ struct MotionOptimizerOptions {
   /// first); in between the previous samples are reused (ICP-style; q is held constant in the
   /// gradient anyway). 1 = every iteration (the reference); larger is faster, slightly inexact.
   int contactRefresh = 1;
+  /// Optimize the hand PCA too (the reference does); false keeps the input's hands.
+  bool hands = true;
   /// Skip the SDF lookup of a vertex that provably stayed outside since its last lookup (exact:
   /// same result; false only to check that).
   bool sdfSkip = true;
