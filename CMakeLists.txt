@@ -11,6 +11,23 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(LONGMOTION_TESTS "Build the Boost.Test suites" ON)
 option(LONGMOTION_WERROR "Treat warnings as errors" OFF)
+# Hardening builds (issue 12; scripts/test.sh uses both in build-asan with clang++):
+#   LONGMOTION_SANITIZE: everything (core, CLI, tests) with AddressSanitizer + UndefinedBehaviorSanitizer;
+#   LONGMOTION_FUZZ: also the libFuzzer targets in tests/fuzz (clang only; implies LONGMOTION_SANITIZE;
+#   the core gets -fsanitize=fuzzer-no-link, which non-fuzzer executables link fine).
+option(LONGMOTION_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(LONGMOTION_FUZZ "Build the libFuzzer targets in tests/fuzz (clang++)" OFF)
+if(LONGMOTION_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LONGMOTION_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang)")
+  endif()
+  set(LONGMOTION_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(LONGMOTION_SANITIZE AND NOT EMSCRIPTEN)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # ---------------------------------------------------------------- dependencies
 # Native: Debian packages through their CMake configs. Emscripten: find_package
@@ -70,5 +87,8 @@ else()
   if(LONGMOTION_TESTS)
     enable_testing()
     add_subdirectory(tests)
+  endif()
+  if(LONGMOTION_FUZZ)
+    add_subdirectory(tests/fuzz)
   endif()
 endif()

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cli.h"
+#include "longmotion/atomic_write.h"
 
 namespace lm::cli {
 
@@ -84,25 +85,7 @@ std::vector<float> Args::floats(const std::string& key, size_t maxCount) const {
   return out;
 }
 
-void writeFileAtomic(const std::string& path, const std::string& bytes) {
-  namespace fs = std::filesystem;
-  fs::path p(path);
-  if (p.has_parent_path()) {
-    std::error_code ec;
-    fs::create_directories(p.parent_path(), ec);
-    if (ec) throw Error(path + ": cannot create directory " + p.parent_path().string() + ": " + ec.message());
-  }
-  std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw Error(path + ": cannot open for writing");
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    f.close();
-    if (!f) { std::remove(tmp.c_str()); throw Error(path + ": write failed"); }
-  }
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) { std::remove(tmp.c_str()); throw Error(path + ": rename failed: " + ec.message()); }
-}
+// One implementation for the core and the CLI: temporary file "<path>.tmp<pid>" + rename.
+void writeFileAtomic(const std::string& path, const std::string& bytes) { writeFileAtomically(path, bytes); }
 
 }  // namespace lm::cli

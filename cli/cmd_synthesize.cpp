@@ -11,6 +11,7 @@
 #include "cli.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/motion_export.h"
+#include "longmotion/request_json.h"
 #include "longmotion/room_generator.h"
 #include "longmotion/synthesizer.h"
 
@@ -31,8 +32,13 @@ double r4(double x) { return std::round(x * 1e4) / 1e4; }
 void parsePoint(const Args& a, const std::string& key, Eigen::Vector2f& p, std::optional<float>* heading) {
   const std::vector<float> v = a.floats(key, heading ? 3 : 2);
   if (v.size() < 2) throw Error("--" + key + ": expected x,z" + std::string(heading ? "[,heading_deg]" : ""));
+  for (float x : v)  // finite doubles beyond the float range
+    if (!std::isfinite(x)) throw Error("--" + key + ": a value is out of the float range");
   p = Eigen::Vector2f(v[0], v[1]);
-  if (heading && v.size() == 3) *heading = v[2];
+  if (heading) {
+    heading->reset();
+    if (v.size() == 3) *heading = v[2];
+  }
 }
 
 std::vector<Eigen::Vector2f> parseVia(const std::string& s) {
@@ -132,11 +138,12 @@ void printSummary(const json& j) {
 int synthesizeCmd(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
-        "usage: longmotion synthesize (--scene FILE [--up y|z] [--scale S] | --room SEED) --start x,z[,heading_deg]\n"
-        "         --end x,z[,heading_deg] [--via \"x,z;x,z\"] [--action walk|sit|lie] [--beta b0,...] [--seed N]\n"
+        "usage: longmotion synthesize [--request FILE.json] (--scene FILE [--up y|z] [--scale S] | --room SEED)\n"
+        "         --start x,z[,heading_deg] --end x,z[,heading_deg] [--via \"x,z;x,z\"] [--action walk|sit|lie]\n"
+        "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
         "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--interp] [--json]\n"
-        "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
+        "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,20,5,0;50,0.01,0.5,10,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
         "  sub-goal bodies from the CVAE; 2-second segments from RouteNet + PoseNet; optimized against\n"
@@ -144,28 +151,38 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "  +Y, 0 = facing +Z, 90 = facing +X. Generated rooms use parametric furniture (reproducible\n"
         "  on a fresh clone). --interp replaces the networks by linear interpolation (baseline).\n"
         "  Prints a summary, or with --json: frames, seconds, non_collision, contact, penetration_mean,\n"
-        "  penetration_max, foot_skate_mps, goal_err_m, sit_success, per-stage timings.\n");
+        "  penetration_max, foot_skate_mps, goal_err_m, sit_success, per-stage timings.\n"
+        "  --request FILE.json fills the request from a file ({\"scene\"|\"room\", \"up\", \"scale\", \"start\":[x,z,h?],\n"
+        "  \"end\", \"via\":[[x,z],...], \"action\", \"beta\":[..10], \"seed\", \"candidates\", \"optimize\", \"interp\"});\n"
+        "  flags given as well override the file's values.\n");
     return 0;
   }
   Args a(argv, {"json", "no-optimize", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
-          "models", "model", "candidates", "stages"},
+          "models", "model", "candidates", "stages", "request"},
          "synthesize");
-  if (a.has("scene") == a.has("room")) throw Error("synthesize: give exactly one of --scene FILE or --room SEED");
-  if (!a.has("start") || !a.has("end")) throw Error("synthesize: --start x,z and --end x,z are required");
-  SynthesisRequest rq;
-  parsePoint(a, "start", rq.start, &rq.startHeadingDeg);
-  parsePoint(a, "end", rq.end, &rq.endHeadingDeg);
+  // --request FILE.json first; every flag given overrides the file.
+  RequestFile rf;
+  if (a.has("request")) rf = loadRequestJson(a.get("request"));
+  const bool flagScene = a.has("scene") || a.has("room");
+  if (flagScene ? a.has("scene") == a.has("room") : bool(rf.scene) == bool(rf.room))
+    throw Error("synthesize: give exactly one of --scene FILE or --room SEED");
+  if ((!a.has("start") && !rf.hasStart) || (!a.has("end") && !rf.hasEnd))
+    throw Error("synthesize: --start x,z and --end x,z are required");
+  SynthesisRequest rq = rf.request;
+  if (a.has("start")) parsePoint(a, "start", rq.start, &rq.startHeadingDeg);
+  if (a.has("end")) parsePoint(a, "end", rq.end, &rq.endHeadingDeg);
   if (a.has("via")) rq.via = parseVia(a.get("via"));
-  rq.action = parseEndAction(a.get("action", "walk"), "--action");
+  if (a.has("action")) rq.action = parseEndAction(a.get("action"), "--action");
   if (a.has("beta")) {
     const auto b = a.floats("beta", kBetas);
+    rq.beta.setZero();
     for (size_t i = 0; i < b.size(); ++i) rq.beta[int(i)] = b[i];
   }
-  rq.seed = std::uint64_t(a.number("seed", 1, 0, 9.007e15));
-  rq.candidates = a.integer("candidates", 6, 1, 64);
-  rq.optimize = !a.has("no-optimize");
-  rq.useNetworks = !a.has("interp");
+  if (a.has("seed")) rq.seed = std::uint64_t(a.number("seed", 1, 0, 9.007e15));
+  if (a.has("candidates")) rq.candidates = a.integer("candidates", 6, 1, 64);
+  if (a.has("no-optimize")) rq.optimize = false;
+  if (a.has("interp")) rq.useNetworks = false;
   if (a.has("stages")) {
     // "iterations,lr,contact,collision,smooth,foot;..." (design §9 weights per stage)
     rq.optimizer.stages.clear();
@@ -174,8 +191,8 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
     while (std::getline(ss, item, ';')) {
       MotionStage st;
       if (std::sscanf(item.c_str(), " %d , %f , %f , %f , %f , %f", &st.iterations, &st.lr, &st.contact, &st.collision, &st.smooth, &st.foot) != 6 ||
-          st.iterations < 0 || st.iterations > 10000 || !(st.lr > 0 && st.lr < 10) || !(st.contact >= 0) || !(st.collision >= 0) ||
-          !(st.smooth >= 0) || !(st.foot >= 0))
+          st.iterations < 0 || st.iterations > 10000 || !(st.lr > 0 && st.lr < 10) || !(st.contact >= 0 && st.contact <= 1e6) ||
+          !(st.collision >= 0 && st.collision <= 1e6) || !(st.smooth >= 0 && st.smooth <= 1e6) || !(st.foot >= 0 && st.foot <= 1e6))
         throw Error("--stages: '" + item + "' is not iterations,lr,contact,collision,smooth,foot with sane values");
       rq.optimizer.stages.push_back(st);
     }
@@ -183,19 +200,19 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   }
   Scene scene;
   std::string name;
-  if (a.has("scene")) {
+  if (flagScene ? a.has("scene") : bool(rf.scene)) {
     ImportOptions io;
-    const std::string up = a.get("up", "y");
+    const std::string up = a.get("up", std::string(1, rf.up));
     if (up != "y" && up != "z") throw Error("--up: '" + up + "' must be y or z");
     io.up = up[0];
-    io.scale = float(a.number("scale", 1, 1e-4, 1e4));
-    name = a.get("scene");
+    io.scale = float(a.number("scale", rf.scale, 1e-4, 1e4));
+    name = flagScene ? a.get("scene") : *rf.scene;
     scene = loadScene(name, io);
   } else {
     RoomOptions ro;
-    ro.seed = std::uint64_t(a.number("room", 1, 0, 9.007e15));
+    ro.seed = flagScene ? std::uint64_t(a.number("room", 1, 0, 9.007e15)) : *rf.room;
     scene = generateRoom(ro).scene;
-    name = "room " + a.get("room");
+    name = "room " + std::to_string(ro.seed);
   }
   Outputs out;
   out.glb = a.get("out", "out/motion.glb");

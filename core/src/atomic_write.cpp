@@ -24,6 +24,21 @@ void writeFileAtomically(const std::string& path, const std::string& bytes) {
       if (ec) throw Error(path + ": cannot create directory " + parent.string() + ": " + ec.message());
     }
   }
+  // An existing non-regular file (/dev/null, /dev/stdout, a FIFO) is written in place: renaming a
+  // temporary over it would replace the device node.
+  {
+    std::error_code ec;
+    const auto st = std::filesystem::status(path, ec);
+    if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) {
+      if (std::filesystem::is_directory(st)) throw Error(path + ": is a directory");
+      std::ofstream f(path, std::ios::binary);
+      if (!f) throw Error(path + ": cannot open for writing");
+      f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+      f.close();
+      if (!f) throw Error(path + ": write failed");
+      return;
+    }
+  }
   const std::string tmp = path + ".tmp" + std::to_string(static_cast<long>(getpid()));
 #else
   const std::string tmp = path + ".tmp";

@@ -3,12 +3,15 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <iomanip>
 #include <sstream>
+
+#include <sys/stat.h>
 
 namespace lm {
 
@@ -143,6 +146,12 @@ BvhClip parseBvh(const std::string& text, const std::string& what) {
   clip.frameTime = lx.number();
   if (!(clip.frameTime > 1e-4 && clip.frameTime < 10)) lx.fail("Frame Time must be in (0.0001, 10) seconds");
   if (clip.numChannels == 0) lx.fail("the hierarchy has no channels");
+  // Every value takes at least 2 characters ("0 "): refuse a frame count the rest of the file
+  // cannot hold before allocating Frames x channels doubles.
+  const double remaining = double(text.size() - std::min(text.size(), lx.p));
+  if (nf * double(clip.numChannels) > remaining / 2 + 1)
+    lx.fail("Frames: " + std::to_string(static_cast<long long>(nf)) + " frames of " + std::to_string(clip.numChannels) +
+            " channels cannot fit in the " + std::to_string(static_cast<long long>(remaining)) + " bytes left (file truncated?)");
   clip.frames.resize(int(nf), clip.numChannels);
   for (int f = 0; f < int(nf); ++f)
     for (int c = 0; c < clip.numChannels; ++c) {
@@ -156,14 +165,17 @@ BvhClip parseBvh(const std::string& text, const std::string& what) {
 }
 
 BvhClip loadBvh(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) throw Error(path + ": not a regular file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error(path + ": cannot open");
   f.seekg(0, std::ios::end);
   const auto size = f.tellg();
+  if (size < 0) throw Error(path + ": cannot read (not a regular file?)");
   if (size > std::streamoff(512) * 1024 * 1024) throw Error(path + ": larger than 512 MiB");
   f.seekg(0);
   std::string text(static_cast<size_t>(size), '\0');
-  f.read(text.data(), size);
+  if (size > 0 && !f.read(text.data(), size)) throw Error(path + ": cannot read");
   return parseBvh(text, path);
 }
 

@@ -47,6 +47,8 @@ std::string readWholeFile(const std::string& path) {
 void validateMotion(const Motion& motion, const std::string& what) {
   if (!(motion.fps > 0) || !std::isfinite(motion.fps)) throw Error(what + ": fps must be positive, got " + std::to_string(motion.fps));
   if (motion.frames.empty()) throw Error(what + ": the motion has no frames");
+  if (motion.frames.size() > kMaxMotionFrames)
+    throw Error(what + ": " + std::to_string(motion.frames.size()) + " frames, more than the limit of " + std::to_string(kMaxMotionFrames));
   if (!finiteVec(motion.beta)) throw Error(what + ": beta has a NaN or infinite value");
   for (size_t f = 0; f < motion.frames.size(); ++f) {
     const BodyParams& p = motion.frames[f];

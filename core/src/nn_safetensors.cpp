@@ -6,8 +6,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <sys/stat.h>
 
 #include "longmotion/nn/safetensors.h"
+#include "longmotion/atomic_write.h"
 
 namespace lm::nn {
 
@@ -58,26 +60,23 @@ void putU64(std::string& s, uint64_t v) {
 }
 
 std::string readFile(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) throw Error("safetensors '" + path + "': not a regular file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error("safetensors '" + path + "': cannot open file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  f.seekg(0, std::ios::end);
+  const std::streamoff size = f.tellg();
+  if (size < 0) throw Error("safetensors '" + path + "': cannot read file (not a regular file?)");
+  if (size > std::streamoff(kMaxSafetensorsBytes))
+    throw Error("safetensors '" + path + "': larger than " + std::to_string(kMaxSafetensorsBytes >> 20) + " MiB");
+  f.seekg(0);
+  std::string bytes(size_t(size), '\0');
+  if (size > 0 && !f.read(bytes.data(), size)) throw Error("safetensors '" + path + "': cannot read file");
+  return bytes;
 }
 
-void writeFile(const std::string& path, const std::string& bytes) {
-  std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw Error("safetensors '" + path + "': cannot write file");
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    if (!f) throw Error("safetensors '" + path + "': write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw Error("safetensors '" + path + "': cannot rename temporary file into place");
-  }
-}
+// Temporary file + rename (atomic_write.h): a failed save never leaves a half-written file.
+void writeFile(const std::string& path, const std::string& bytes) { writeFileAtomically(path, bytes); }
 
 }  // namespace
 
@@ -243,6 +242,8 @@ void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& s
   if (!allowExtra)
     for (auto& kv : m)
       if (!ps.find(kv.first)) throw Error(pre + "unexpected tensor '" + kv.first + "' (no such parameter)");
+  for (const Parameter* p : ps.all())
+    if (!m[p->name].data.allFinite()) throw Error(pre + "tensor '" + p->name + "' holds NaN or infinite values");
   for (Parameter* p : ps.all()) p->value.data = m[p->name].data;
 }
 

@@ -13,6 +13,8 @@
 #include <limits>
 #include <sstream>
 
+#include <sys/stat.h>
+
 #include "longmotion/npz.h"
 
 namespace lm {
@@ -434,11 +436,14 @@ std::map<std::string, NpyArray> readNpzBytes(const std::vector<uint8_t>& bytes, 
 }
 
 std::map<std::string, NpyArray> readNpz(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) throw Error(path + ": not a regular file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error(path + ": cannot open file");
   f.seekg(0, std::ios::end);
   std::streamoff len = f.tellg();
   if (len < 0) throw Error(path + ": cannot read file");
+  if (len > (std::streamoff(1) << 31)) throw Error(path + ": larger than 2 GiB");
   f.seekg(0, std::ios::beg);
   std::vector<uint8_t> bytes(static_cast<size_t>(len));
   if (len > 0 && !f.read(reinterpret_cast<char*>(bytes.data()), len)) throw Error(path + ": cannot read file");

@@ -1,5 +1,6 @@
 // PNG writer: IHDR + one IDAT holding a zlib stream of stored (uncompressed) deflate blocks + IEND.
 #include "longmotion/png_write.h"
+#include "longmotion/atomic_write.h"
 
 #include <cstdio>
 #include <fstream>
@@ -76,16 +77,6 @@ std::string encodePng(const RgbImage& im) {
   return out;
 }
 
-void writePng(const std::string& path, const RgbImage& im) {
-  const std::string bytes = encodePng(im);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw Error(path + ": cannot write");
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    if (!f) throw Error(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw Error(path + ": cannot rename the temporary file");
-}
+void writePng(const std::string& path, const RgbImage& im) { writeFileAtomically(path, encodePng(im)); }
 
 }  // namespace lm

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include <Eigen/Geometry>
+#include <sys/stat.h>
 
 // tinygltf's configuration macros come from CMake (PUBLIC on longmotion_core), so this unit sees
 // exactly the TinyGLTF class that core/src/tinygltf_impl.cpp compiles.
@@ -63,6 +64,15 @@ struct Builder {
     Eigen::Vector3d q = opt.up == 'z' ? Eigen::Vector3d(p.x(), p.z(), -p.y()) : p;
     return (q * double(opt.scale)).cast<float>();
   }
+  /// Converts and appends a vertex; non-finite coordinates (NaN, inf, or beyond the float range
+  /// after the scale) and more than kMaxSceneVertices vertices are errors.
+  void addVertex(const Eigen::Vector3d& p, const std::string& where) {
+    const Vec3 v = convert(p);
+    if (!v.allFinite()) throw Error(where + " is not finite");
+    if (verts.size() >= opt.maxVertices)
+      throw Error(scene.source + ": more than " + std::to_string(opt.maxVertices) + " vertices (the scene limit)");
+    verts.push_back(v);
+  }
   int beginObject(const std::string& name, float heading) {
     SceneObject o;
     o.name = name;
@@ -75,6 +85,8 @@ struct Builder {
     if (a == b || b == c || a == c) return;
     const Vec3 n = (verts[b] - verts[a]).cross(verts[c] - verts[a]);
     if (!(n.squaredNorm() > 1e-20f)) return;  // degenerate or NaN
+    if (tris.size() >= opt.maxTriangles)
+      throw Error(scene.source + ": more than " + std::to_string(opt.maxTriangles) + " triangles (the scene limit)");
     tris.emplace_back(a, b, c);
     triObj.push_back(obj);
   }
@@ -122,12 +134,27 @@ bool ignoreImage(tinygltf::Image*, const int, std::string*, std::string*, int, i
                  const unsigned char*, int, void*) {
   return true;
 }
-bool fsExists(const std::string& p, void*) { std::ifstream f(p, std::ios::binary); return bool(f); }
+// External buffers (.gltf next to .bin files): regular files only (not /dev/zero, a FIFO or a
+// directory) of at most kMaxSceneFileBytes.
+bool isRegularFile(const std::string& p) {
+  struct stat st;
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+bool fsExists(const std::string& p, void*) { return isRegularFile(p); }
 std::string fsExpand(const std::string& p, void*) { return p; }
 bool fsRead(std::vector<unsigned char>* out, std::string* err, const std::string& p, void*) {
+  if (!isRegularFile(p)) { if (err) *err += "cannot open " + p + " (not a regular file)"; return false; }
   std::ifstream f(p, std::ios::binary);
   if (!f) { if (err) *err += "cannot open " + p; return false; }
-  out->assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  f.seekg(0, std::ios::end);
+  const std::streamoff size = f.tellg();
+  if (size < 0 || size > std::streamoff(kMaxSceneFileBytes)) {
+    if (err) *err += p + " is larger than " + std::to_string(kMaxSceneFileBytes >> 20) + " MiB";
+    return false;
+  }
+  f.seekg(0);
+  out->resize(size_t(size));
+  if (size > 0 && !f.read(reinterpret_cast<char*>(out->data()), size)) { if (err) *err += "cannot read " + p; return false; }
   return true;
 }
 bool fsWrite(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
@@ -210,12 +237,15 @@ void addGltfNode(const tinygltf::Model& m, int nodeIndex, const Eigen::Matrix4d&
       if (pv.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || pv.comps != 3)
         throw Error(src + ": POSITION must be float VEC3 (quantized positions are not supported)");
       int base = int(b.verts.size());
+      if (pv.count > b.opt.maxVertices - std::min(b.opt.maxVertices, b.verts.size()))
+        throw Error(src + ": more than " + std::to_string(b.opt.maxVertices) + " vertices (the scene limit)");
       for (size_t i = 0; i < pv.count; ++i) {
         float xyz[3];
         std::memcpy(xyz, pv.data + pv.stride * i, 12);
         Eigen::Vector4d h(xyz[0], xyz[1], xyz[2], 1.0);
         Eigen::Vector4d w = world * h;
-        b.verts.push_back(b.convert(w.head<3>()));
+        b.addVertex(w.head<3>(), src + ": accessor " + std::to_string(it->second) + " vertex " + std::to_string(i) +
+                                     " (node " + std::to_string(nodeIndex) + ")");
       }
       std::vector<uint32_t> idx;
       if (prim.indices >= 0) {
@@ -272,6 +302,7 @@ Scene loadGltf(const std::string& bytes, const std::string& src, bool binary, co
   if (!ok) throw Error(src + ": invalid glTF: " + oneLine(err.empty() ? "parse failed" : err));
   Builder b;
   b.opt = opt;
+  b.scene.source = src;
   std::vector<int> roots;
   if (!model.scenes.empty()) {
     int s = model.defaultScene >= 0 && model.defaultScene < int(model.scenes.size()) ? model.defaultScene : 0;
@@ -301,6 +332,7 @@ Scene loadGltf(const std::string& bytes, const std::string& src, bool binary, co
 Scene loadObj(const std::string& bytes, const std::string& src, const ImportOptions& opt) {
   Builder b;
   b.opt = opt;
+  b.scene.source = src;
   int obj = -1;
   int objFaces = 0;
   std::vector<int> poly;
@@ -324,7 +356,7 @@ Scene loadObj(const std::string& bytes, const std::string& src, const ImportOpti
         if (q == p || q > e) throw err("bad vertex");
         p = q;
       }
-      b.verts.push_back(b.convert(Eigen::Vector3d(v[0], v[1], v[2])));
+      b.addVertex(Eigen::Vector3d(v[0], v[1], v[2]), src + ": line " + std::to_string(lineNo) + ": vertex");
     } else if (s[0] == 'f' && s + 1 < e && (s[1] == ' ' || s[1] == '\t')) {
       if (obj < 0) { obj = b.beginObject(stemOf(src), 0); objFaces = 0; }
       poly.clear();
@@ -459,6 +491,7 @@ Scene loadPly(const std::string& bytes, const std::string& src, const ImportOpti
     throw Error(src + ": PLY format '" + format + "' is not supported (ascii or binary_little_endian)");
   Builder b;
   b.opt = opt;
+  b.scene.source = src;
   int obj = b.beginObject(stemOf(src), 0);
   const unsigned char* data = reinterpret_cast<const unsigned char*>(bytes.data());
   size_t pos = bodyStart;
@@ -497,15 +530,16 @@ Scene loadPly(const std::string& bytes, const std::string& src, const ImportOpti
       for (size_t i = 0; i < e.count; ++i) {
         for (size_t k = 0; k < e.props.size(); ++k) {
           if (e.props[k].list) {
-            size_t c = size_t(readValue(e.props[k].countType));
+            const double cd = readValue(e.props[k].countType);
+            if (!(cd >= 0 && cd <= 1e6)) throw Error(src + ": PLY list with bad length");
+            const size_t c = size_t(cd);
             for (size_t j = 0; j < c; ++j) readValue(e.props[k].type);
           } else {
             vals[k] = readValue(e.props[k].type);
           }
         }
         Eigen::Vector3d v(vals[size_t(ix)], vals[size_t(iy)], vals[size_t(iz)]);
-        if (!v.allFinite()) throw Error(src + ": PLY vertex " + std::to_string(i) + " is not finite");
-        b.verts.push_back(b.convert(v));
+        b.addVertex(v, src + ": PLY vertex " + std::to_string(i));
       }
       vertexCount = e.count;
       haveVerts = true;
@@ -516,11 +550,12 @@ Scene loadPly(const std::string& bytes, const std::string& src, const ImportOpti
           if (e.props[k].list && (e.props[k].name == "vertex_indices" || e.props[k].name == "vertex_index")) li = int(k);
       if (e.name == "face" && li < 0) throw Error(src + ": PLY face element has no vertex_indices list");
       if (e.name == "face" && !haveVerts) throw Error(src + ": PLY faces come before vertices");
+      if (e.props.empty()) continue;  // nothing to read (a count of 2^31 must not spin)
       for (size_t i = 0; i < e.count; ++i) {
         for (size_t k = 0; k < e.props.size(); ++k) {
           if (!e.props[k].list) { readValue(e.props[k].type); continue; }
           double cd = readValue(e.props[k].countType);
-          if (cd < 0 || cd > 1e6) throw Error(src + ": PLY list with bad length");
+          if (!(cd >= 0 && cd <= 1e6)) throw Error(src + ": PLY list with bad length");
           size_t c = size_t(cd);
           if (int(k) != li) { for (size_t j = 0; j < c; ++j) readValue(e.props[k].type); continue; }
           poly.clear();
@@ -621,6 +656,9 @@ void detectAffordances(const Scene& scene, SceneObject& obj, float floorY) {
   // Top surface per 3 cm cell (local x-z): the highest upward-facing point. Triangles larger than a
   // cell are sampled on a barycentric lattice.
   const float cell = 0.03f;
+  // No seat or bed is 50 m across; a larger (or non-finite) extent would make a grid that
+  // exhausts memory (fuzzing found 10^24 m chairs).
+  if (!(lmax.x() - lmin.x() <= 50.0f && lmax.y() - lmin.y() <= 50.0f)) return;
   const int nx = std::max(1, int(std::ceil((lmax.x() - lmin.x()) / cell))), nz = std::max(1, int(std::ceil((lmax.y() - lmin.y()) / cell)));
   std::vector<float> top(size_t(nx) * size_t(nz), -1e9f);
   for (int f = obj.firstTriangle; f < obj.firstTriangle + obj.triangleCount; ++f) {
@@ -684,6 +722,8 @@ Scene loadSceneFromMemory(const std::string& bytes, const std::string& name, con
   if (!(opt.scale > 0) || !std::isfinite(opt.scale)) throw Error(name + ": scale must be a positive number");
   const std::string ext = extensionOf(name);
   if (bytes.empty()) throw Error(name + ": empty file");
+  if (bytes.size() > kMaxSceneFileBytes)
+    throw Error(name + ": larger than " + std::to_string(kMaxSceneFileBytes >> 20) + " MiB (the scene file limit)");
   if (ext == "glb") return loadGltf(bytes, name, true, opt);
   if (ext == "gltf") return loadGltf(bytes, name, false, opt);
   if (ext == "obj") return loadObj(bytes, name, opt);
@@ -692,9 +732,21 @@ Scene loadSceneFromMemory(const std::string& bytes, const std::string& name, con
 }
 
 Scene loadScene(const std::string& path, const ImportOptions& opt) {
+  if (!isRegularFile(path)) {
+    struct stat st;
+    if (::stat(path.c_str(), &st) == 0) throw Error(path + ": not a regular file");
+    throw Error(path + ": cannot open file");
+  }
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error(path + ": cannot open file");
-  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  f.seekg(0, std::ios::end);
+  const std::streamoff size = f.tellg();
+  if (size < 0) throw Error(path + ": cannot read file");
+  if (size > std::streamoff(kMaxSceneFileBytes))
+    throw Error(path + ": larger than " + std::to_string(kMaxSceneFileBytes >> 20) + " MiB (the scene file limit)");
+  f.seekg(0);
+  std::string bytes(size_t(size), '\0');
+  if (size > 0 && !f.read(bytes.data(), size)) throw Error(path + ": cannot read file");
   return loadSceneFromMemory(bytes, path, opt);
 }
 

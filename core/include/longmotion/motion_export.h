@@ -22,6 +22,8 @@ namespace lm {
 /// Throws lm::Error("<what>: ...") unless fps is positive and finite, there is ≥ 1 frame, and β
 /// and every frame's t, r, pose and hands are finite (the message names the first bad frame and field).
 void validateMotion(const Motion& motion, const std::string& what);
+/// Longest motion read or written (frames; 10^6 = 9.3 hours at 30 fps).
+constexpr std::size_t kMaxMotionFrames = 1'000'000;
 
 // ------------------------------------------------------------------ motion JSON (docs/motion-json.md)
 

@@ -52,9 +52,17 @@ struct Scene {
   void append(const Scene& other);
 };
 
+/// Import limits (errors name the file): larger files, and scenes with more vertices or
+/// triangles, are refused before they exhaust memory.
+constexpr std::size_t kMaxSceneFileBytes = std::size_t(512) << 20;  ///< 512 MiB
+constexpr std::size_t kMaxSceneVertices = 20'000'000;
+constexpr std::size_t kMaxSceneTriangles = 20'000'000;
+
 struct ImportOptions {
   char up = 'y';      ///< 'y': file is +Y up (glTF convention); 'z': file is +Z up → (x, y, z) ↦ (x, z, −y)
   float scale = 1.0f; ///< uniform scale applied after the up conversion (file units → metres)
+  std::size_t maxVertices = kMaxSceneVertices;    ///< more is an error ("more than N vertices")
+  std::size_t maxTriangles = kMaxSceneTriangles;  ///< more is an error ("more than N triangles")
 };
 
 /// Loads a scene by extension (.glb, .gltf, .obj, .ply; case-insensitive).
@@ -65,7 +73,9 @@ struct ImportOptions {
 /// polygon → fan). Degenerate (zero-area) triangles are dropped. Object categories are guessed
 /// from names (guessCategory) and seat / bed affordances from geometry (detectAffordances).
 /// Throws lm::Error "<path>: <reason>" for unreadable, truncated or malformed files, out-of-range
-/// indices, unsupported formats and scenes with no triangles.
+/// indices, unsupported formats, scenes with no triangles, non-finite vertices (NaN, inf, or past
+/// the float range after the scale), files over kMaxSceneFileBytes and scenes over the vertex /
+/// triangle limits. A .gltf's external buffers must be regular files (not devices or FIFOs).
 Scene loadScene(const std::string& path, const ImportOptions& options = {});
 
 /// Same, from bytes in memory; `name` is used for the format (by extension) and in errors.

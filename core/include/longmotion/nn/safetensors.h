@@ -17,6 +17,9 @@ namespace lm::nn {
 
 enum class Dtype { F32, F16 };
 
+/// Largest safetensors file read by loadSafetensors / loadParams (bytes).
+constexpr std::size_t kMaxSafetensorsBytes = std::size_t(1) << 30;
+
 struct NamedTensor {
   std::string name;
   const Tensor* tensor;
@@ -50,6 +53,7 @@ void saveParams(const ParamStore& ps, const std::string& path, Dtype dtype = Dty
 /// Loads parameter values by name. Throws lm::Error "<source>: ..." when a parameter of the store
 /// is missing from the file ("missing tensor 'x'"), has another shape ("tensor 'x' has shape [..],
 /// parameter expects [..]"), or — unless allowExtra — the file holds a tensor the store lacks.
+/// Parameters holding NaN or infinity are refused too ("tensor 'x' holds NaN or infinite values").
 /// On error nothing is modified. Gradients are left untouched.
 void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source = "buffer",
                   bool allowExtra = false);
