@@ -35,6 +35,16 @@ const page = window.longmotionPage = {
   floorToClient: (x, z, y) => worldToClient(new THREE.Vector3(x, y ?? floorY, z)),
   playback: () => ({ playing, time: playTime, frame: currentFrame() }),
   affordances: () => ({ seats: sceneInfo?.seats ?? [], beds: sceneInfo?.beds ?? [] }),
+  /** world position of a bone of the animated body (e.g. 'pelvis') at the current time, or null */
+  bonePosition: (name) => {
+    let b = null;
+    motion?.root.traverse((o) => { if (!b && o.isBone && o.name === name) b = o; });
+    if (!b) return null;
+    motion.root.updateMatrixWorld(true);
+    return b.getWorldPosition(new THREE.Vector3()).toArray();
+  },
+  /** the worker's pelvis joint (result.joints, joint 0) at a frame */
+  pelvisAt: (f) => (motion ? Array.from(motion.pelvis.subarray(3 * f, 3 * f + 3)) : null),
 };
 
 // ------------------------------------------------------------------ three.js set-up
@@ -663,7 +673,7 @@ async function showResult(r, request) {
   for (let f = 0; f < r.frames; ++f) pel.push([r.pelvis[3 * f], r.pelvis[3 * f + 2]]);
   if (pel.length > 1) paths.push(floorLine(pel, 0xe07a1f, floorY + 0.024, false));
   for (const p of paths) resultGroup.add(p);
-  motion = { mixer, duration: clip ? clip.duration : (r.frames - 1) / FPS, frames: r.frames, root, subgoals, paths, fps: r.fps || FPS };
+  motion = { mixer, duration: clip ? clip.duration : (r.frames - 1) / FPS, frames: r.frames, root, subgoals, paths, fps: r.fps || FPS, pelvis: r.pelvis };
   applyToggles();
   $('scrub').max = String(r.frames - 1);
   $('scrub').disabled = false;
@@ -717,7 +727,8 @@ const currentFrame = () => (motion ? Math.min(motion.frames - 1, Math.round(play
 function seek(t) {
   if (!motion) return;
   playTime = Math.max(0, Math.min(motion.duration, t));
-  motion.mixer.setTime(playTime);
+  // the clip loops (LoopRepeat), so its time must stay below the duration to show the last frame
+  motion.mixer.setTime(Math.min(playTime, Math.max(0, motion.duration - 1e-5)));
   const f = currentFrame();
   $('scrub').value = String(f);
   $('frame-label').textContent = `${f + 1}/${motion.frames} · ${playTime.toFixed(2)} s`;
@@ -792,7 +803,7 @@ function frame(now) {
   lastNow = now;
   if (playing && motion) {
     let t = playTime + dt * Number($('speed').value);
-    if (t > motion.duration) t = 0; // loop
+    if (t > motion.duration + 1) t = 0; // hold the last frame for a second, then loop
     seek(t);
   }
   if (!dirty) return;

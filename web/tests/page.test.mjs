@@ -216,6 +216,16 @@ test('default request, then start and end by canvas clicks: motion, frames, non-
   await p.click('#btn-play');
   const pb = await hook(p, () => window.longmotionPage.playback());
   assert.ok(!pb.playing && pb.time > 0, JSON.stringify(pb));
+  // the animated body follows the result: its pelvis bone at the first, middle and last frame
+  for (const f of [0, Math.floor(r.frames / 2), r.frames - 1]) {
+    const d = await hook(p, (f) => {
+      const el = document.getElementById('scrub'); el.value = String(f); el.dispatchEvent(new Event('input'));
+      const a = window.longmotionPage.bonePosition('pelvis'), b = window.longmotionPage.pelvisAt(f);
+      return { a, b, frame: window.longmotionPage.playback().frame };
+    }, f);
+    assert.equal(d.frame, f);
+    assert.ok(d.a && Math.hypot(d.a[0] - d.b[0], d.a[1] - d.b[1], d.a[2] - d.b[2]) < 0.02, `frame ${f}: pelvis bone ${d.a} vs joint ${d.b}`);
+  }
   // scrub to the middle and look at the canvas
   await hook(p, (f) => { const el = document.getElementById('scrub'); el.value = String(f); el.dispatchEvent(new Event('input')); }, Math.floor(r.frames / 2));
   assert.equal((await hook(p, () => window.longmotionPage.playback())).frame, Math.floor(r.frames / 2));
