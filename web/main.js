@@ -50,7 +50,15 @@ const page = window.longmotionPage = {
 // ------------------------------------------------------------------ three.js set-up
 
 const view = $('view');
-const renderer = new THREE.WebGLRenderer({ antialias: true });
+let renderer;
+try {
+  renderer = new THREE.WebGLRenderer({ antialias: true });
+} catch (e) {
+  $('error-text').textContent = `this browser cannot show the 3D view (WebGL is not available): ${e.message}`;
+  $('error').hidden = false;
+  $('status').textContent = 'Not ready: no WebGL.';
+  throw e;
+}
 renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
 renderer.outputColorSpace = THREE.SRGBColorSpace;
 view.prepend(renderer.domElement);
