@@ -2,7 +2,7 @@
 // furniture) and the Drake furnished living room, each synthesized with the committed weights
 // ("ours") and with linear interpolation between the same sub-goal bodies + the same optimization
 // ("interp"); prints a Markdown table per run and the summary, and writes out/eval_synthesis.json.
-// usage: node scripts/eval_synthesis.mjs [--cli build/longmotion] [--data ../shared/data]
+// usage: node scripts/eval_synthesis.mjs [--cli build/longmotion] [--data ../shared/data] [--methods ours,interp] [--out FILE]
 import { execFileSync } from 'node:child_process';
 import { mkdirSync, writeFileSync } from 'node:fs';
 
@@ -34,7 +34,7 @@ const rows = [];
 console.log('| # | scene | action | method | non-coll | goal m | skate m/s | sit | E_col before → after | E_foot before → after |');
 console.log('|---|---|---|---|---|---|---|---|---|---|');
 cases.forEach((c, i) => {
-  for (const method of ['ours', 'interp']) {
+  for (const method of arg('--methods', 'ours,interp').split(',')) {
     const extra = method === 'interp' ? ['--interp'] : [];
     const j = run(['synthesize', ...c.args, ...extra, '--json', '--out', 'out/eval_synthesis.glb']);
     const r = { case: i + 1, scene: c.scene, action: c.action, method, ...j };
@@ -45,7 +45,7 @@ cases.forEach((c, i) => {
 const of = (m) => rows.filter((r) => r.method === m);
 const mean = (a, f) => a.reduce((s, r) => s + f(r), 0) / a.length;
 const summary = {};
-for (const m of ['ours', 'interp']) {
+for (const m of arg('--methods', 'ours,interp').split(',')) {
   const a = of(m), sits = a.filter((r) => r.action === 'sit');
   summary[m] = {
     runs: a.length,
@@ -55,8 +55,11 @@ for (const m of ['ours', 'interp']) {
     sit_success: sits.length ? sits.filter((r) => r.sit_success).length / sits.length : null,
     col_lowered_every_run: a.every((r) => r.energy_after.collision <= r.energy_before.collision),
     foot_lowered_every_run: a.every((r) => r.energy_after.foot <= r.energy_before.foot),
+    jerk_mps3: mean(a, (r) => r.jerk_mps3),
+    contact: mean(a, (r) => r.contact),
+    optimize_s: mean(a, (r) => r.timings_s.optimize),
   };
 }
 console.log('\n' + JSON.stringify(summary, null, 2));
 mkdirSync('out', { recursive: true });
-writeFileSync('out/eval_synthesis.json', JSON.stringify({ summary, runs: rows }, null, 2));
+writeFileSync(arg('--out', 'out/eval_synthesis.json'), JSON.stringify({ summary, runs: rows }, null, 2));

@@ -93,17 +93,21 @@ test('full default synthesis in a generated room, compared with the native CLI',
   assert.deepEqual(doc.subgoal_frames, res.subgoals.map((s) => s.frame));
 
   // the native CLI on the same request and seed: same frames and sub-goal frames; the anchored
-  // sub-goal bodies within 1e-4 m. The optimized in-between frames are compared loosely: the
-  // MotionOptimizer amplifies float-rounding differences (Eigen's SSE packets natively, scalar
-  // Eigen in wasm) — natively too, a 1e-6 m change of the end moves the optimized joints by
-  // ~0.2 m — so only the networks' motion (next test) can match frame by frame.
+  // sub-goal bodies within 1e-4 m. The optimized in-between frames are compared loosely: 70 Adam
+  // steps amplify the float-rounding differences of every evaluation (Eigen's SSE packets
+  // natively, scalar Eigen in wasm) — natively too, a 1e-6 m change of the input frames moves
+  // the optimized joints by ~1e-4 m, and wasm vs native differ by a few mm (71 mm before the
+  // optimizer's energies were made continuous) — so only the networks' motion (next test)
+  // matches within 1e-4 m frame by frame.
   const summary = JSON.parse(await native);
   const nat = JSON.parse(readFileSync(nativeJson, 'utf8'));
   assert.equal(nat.frames, F, 'same number of frames');
   assert.deepEqual(nat.subgoal_frames, doc.subgoal_frames);
   const anchored = jointDiff(nat, res, doc.subgoal_frames);
   assert.ok(anchored < 1e-4, `sub-goal bodies: max joint difference wasm vs native ${anchored} m`);
-  t.diagnostic(`optimized motion: max joint difference wasm vs native ${jointDiff(nat, res, range(F)).toFixed(4)} m (sub-goal bodies ${anchored.toExponential(2)} m)`);
+  const whole = jointDiff(nat, res, range(F));
+  t.diagnostic(`optimized motion: max joint difference wasm vs native ${whole.toFixed(4)} m (sub-goal bodies ${anchored.toExponential(2)} m)`);
+  assert.ok(whole < 0.02, `optimized motion: max joint difference wasm vs native ${whole} m (a chaotic optimizer again?)`);
   for (const k of ['segments', 'seconds', 'route_length_m', 'goal_err_m'])
     assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 1e-3, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
   for (const k of ['non_collision', 'contact'])
