@@ -224,7 +224,14 @@ std::vector<Case> cases() {
              "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n3 0 0 5\n",
              "bad.ply");
   });
+  add("PLY", "fuzz: face index 7e124 (the message's integer cast was undefined)", "bad.ply: PLY face 0 has vertex index 7e+124 out of range (1 vertices)", [] {
+    sceneErr("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+             "element face 1\nproperty list uchar double vertex_indices\nend_header\n0 0 0\n3 0 0 7e124\n",
+             "bad.ply");
+  });
   // --- BVH
+  add("BVH", "fuzz: two CHANNELS lines in one joint (read past the frame row)", "bad.bvh: line 6: joint Hips has a second CHANNELS line",
+      [] { parseBvh("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 1 Xrotation\n\tCHANNELS 1 Yrotation\n}\n", "bad.bvh"); });
   add("BVH", "wrong magic", "bad.bvh: line 1: expected 'HIERARCHY', found 'HIERARCH'", [] { parseBvh("HIERARCH\n", "bad.bvh"); });
   add("BVH", "truncated frames", "bad.bvh: line 15: frame 1 has 0 of 3 values (file truncated?)",
       [] { parseBvh(bvhText("2", kFrame), "bad.bvh"); });

@@ -96,6 +96,8 @@ void parseJoint(Lexer& lx, BvhClip& clip, int parent, const std::string& name) {
       clip.joints[self].offset = o;
       haveOffset = true;
     } else if (t == "CHANNELS") {
+      // a second CHANNELS line would leave firstChannel pointing past the joint's columns (fuzz_bvh)
+      if (!clip.joints[self].channels.empty()) lx.fail("joint " + name + " has a second CHANNELS line");
       const double n = lx.number();
       if (n < 0 || n > 6 || n != std::floor(n)) lx.fail("CHANNELS count must be 0..6");
       clip.joints[self].firstChannel = clip.numChannels;

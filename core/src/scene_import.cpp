@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -431,6 +432,15 @@ double plyRead(PlyType t, const unsigned char* p) {
   }
 }
 
+// A value from the file for an error message: integers as such, anything else (7e124, nan) as %g
+// (a cast of 7e124 to long long is undefined behaviour: fuzz_ply).
+std::string plyNumber(double v) {
+  char buf[32];
+  if (std::fabs(v) < 1e15 && v == std::floor(v)) std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(v));
+  else std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 struct PlyProp {
   std::string name;
   bool list = false;
@@ -562,8 +572,8 @@ Scene loadPly(const std::string& bytes, const std::string& src, const ImportOpti
           for (size_t j = 0; j < c; ++j) {
             double v = readValue(e.props[k].type);
             if (v < 0 || v >= double(vertexCount) || v != std::floor(v))
-              throw Error(src + ": PLY face " + std::to_string(i) + " has vertex index " + std::to_string(static_cast<long long>(v)) +
-                          " out of range (" + std::to_string(vertexCount) + " vertices)");
+              throw Error(src + ": PLY face " + std::to_string(i) + " has vertex index " + plyNumber(v) + " out of range (" +
+                          std::to_string(vertexCount) + " vertices)");
             poly.push_back(int(v));
           }
           if (poly.size() < 3) throw Error(src + ": PLY face " + std::to_string(i) + " has fewer than 3 vertices");
