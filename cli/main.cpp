@@ -17,6 +17,7 @@ int inspectScene(const std::vector<std::string>& args);
 int benchBody(const std::vector<std::string>& args);
 int benchScene(const std::vector<std::string>& args);
 int benchNn(const std::vector<std::string>& args);
+int benchSynth(const std::vector<std::string>& args);
 // train subjects
 int trainPosePrior(const std::vector<std::string>& args);
 int trainNets(const std::string& kind, const std::vector<std::string>& args);
@@ -54,6 +55,7 @@ const std::vector<Entry>& benchTable() {
       {"body", lm::cli::benchBody, "skinning forward and forward+backward, sparse vs dense weights"},
       {"scene", lm::cli::benchScene, "SDF + contact KD-tree build for the Drake living room; lookups per second"},
       {"nn", lm::cli::benchNn, "nn runtime: MLP and PointNet forward+backward GFLOP/s vs plain Eigen matmul"},
+      {"synth", lm::cli::benchSynth, "the whole synthesis stage by stage, 2-60 s motions, native and wasm (also: bench --json)"},
   };
   return t;
 }
@@ -98,7 +100,10 @@ const std::vector<Entry>& evalTable() {
 
 int inspect(const std::vector<std::string>& a) { return dispatch("inspect", inspectTable(), a); }
 int train(const std::vector<std::string>& a) { return dispatch("train", trainTable(), a); }
-int bench(const std::vector<std::string>& a) { return dispatch("bench", benchTable(), a); }
+int bench(const std::vector<std::string>& a) {
+  if (a.empty() || (a[0].rfind("--", 0) == 0 && a[0] != "--help" && a[0] != "-h")) return lm::cli::benchSynth(a);  // no subject: the synthesis bench
+  return dispatch("bench", benchTable(), a);
+}
 int dataset(const std::vector<std::string>& a) { return dispatch("dataset", datasetTable(), a); }
 int eval(const std::vector<std::string>& a) {
   if (a.empty() || (a[0].rfind("--", 0) == 0 && a[0] != "--help")) return lm::cli::evalAll(a);  // no subject: everything

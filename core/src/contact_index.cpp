@@ -262,13 +262,21 @@ ContactIndex ContactIndex::build(const Scene& scene, const ContactOptions& o) {
   return out;
 }
 
-ContactHit ContactIndex::nearest(const Vec3& q) const {
+ContactHit ContactIndex::nearest(const Vec3& q) const { return nearest(q, -1); }
+
+ContactHit ContactIndex::nearest(const Vec3& q, int hint) const {
   ContactHit h;
   if (!impl_) return h;
   uint32_t idx = 0;
   float d2 = 0;
   nanoflann::KNNResultSet<float, uint32_t> rs(1);
   rs.init(&idx, &d2);
+  if (hint >= 0 && hint < int(impl_->points.rows())) {
+    // the hint's distance bounds the search (nanoflann prunes by worstDist()): only strictly
+    // closer samples replace it
+    idx = uint32_t(hint);
+    d2 = (impl_->points.row(hint).transpose() - q).squaredNorm();
+  }
   const float qq[3] = {q.x(), q.y(), q.z()};
   impl_->tree->findNeighbors(rs, qq, nanoflann::SearchParams(32, 0.0f, false));
   h.sample = int(idx);
@@ -279,8 +287,10 @@ ContactHit ContactIndex::nearest(const Vec3& q) const {
   return h;
 }
 
-ContactHit ContactIndex::nearestSurface(const Vec3& q) const {
-  ContactHit h = nearest(q);
+ContactHit ContactIndex::nearestSurface(const Vec3& q) const { return nearestSurface(q, -1); }
+
+ContactHit ContactIndex::nearestSurface(const Vec3& q, int hint) const {
+  ContactHit h = nearest(q, hint);
   if (h.sample < 0) return h;
   const auto& t = impl_->tris[size_t(h.triangle)];
   float v, w;

@@ -124,8 +124,13 @@ class Engine {
       throw Error("optimizeMotion: the pose prior's decoder is not the 3-layer LeakyReLU(0.2) MLP this optimizer mirrors");
   }
 
+  MotionOptimizerProfile prof;
+  using Clock = std::chrono::steady_clock;
+  static double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
   /// Poses the current variables onto a fresh tape (values in X_).
   void forward() {
+    auto t0 = Clock::now();
     tape_.clear();
     Var z = tape_.param(Z_);
     Var x = z;
@@ -133,9 +138,13 @@ class Engine {
       x = nn::linear(x, tape_.constant(decW_[k]), tape_.constant(decB_[k]));
       if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
     }
+    auto t1 = Clock::now();
+    prof.decoder += std::chrono::duration<double>(t1 - t0).count();
     BodyOutput o = bodyPoints(tape_, ctx_, tape_.param(T_), tape_.param(R_), x, tape_.param(H_), tape_.constant(beta_));
     X_ = o.points;
     xPtr_ = X_.value().ptr();
+    prof.body += since(t1);
+    prof.bodyPoints = P_;
   }
 
   /// Pivot runs and their targets from the current X_ (call after forward()).
@@ -197,6 +206,8 @@ class Engine {
       findPivots();
       nearestValid_ = false;
     }
+    ++prof.evaluations;
+    auto tE = Clock::now();
     MotionEnergies e;
     Tensor& dX = dX_;
     if (wantGrad) {
@@ -268,7 +279,10 @@ class Engine {
       // contactRefresh > 1 reuses the previous nearest samples between re-queries (ICP-style)
       const bool requery = !nearestValid_ || iteration % std::max(1, opt_.contactRefresh) == 0;
       nearestValid_ = true;
-      if (nearest_.size() != std::size_t(F_) * V_) nearest_.assign(std::size_t(F_) * V_, Vec3::Zero());
+      if (nearest_.size() != std::size_t(F_) * V_) {
+        nearest_.assign(std::size_t(F_) * V_, Vec3::Zero());
+        nearestSample_.assign(std::size_t(F_) * V_, -1);
+      }
       for (int f = 0; f < F_ && active > 0; ++f) {
         const std::uint32_t mask = maskOf(f);
         const int n = countOf(mask);
@@ -280,7 +294,11 @@ class Engine {
           for (int i : part_[k]) {
             const Vec3 x = point(f, i);
             Vec3& near = nearest_[std::size_t(f) * V_ + i];
-            if (requery) near = pb_.contacts->nearestSurface(x).point;
+            int& hint = nearestSample_[std::size_t(f) * V_ + i];
+            if (requery) {  // the last answer bounds the search: the vertex moved little since
+              const ContactHit h = pb_.contacts->nearestSurface(x, hint);
+              near = h.point, hint = h.sample;
+            }
             const Vec3 dv = x - near;  // the sample is held constant
             const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
             s += q / (q + sig);
@@ -360,8 +378,12 @@ class Engine {
     }
 
     if (wantGrad) {
+      prof.energies += since(tE);
+      auto tB = Clock::now();
       for (nn::Parameter* p : params()) p->grad.data.setZero();
       tape_.backward(X_, dX);
+      prof.backward += since(tB);
+      tE = Clock::now();
     }
 
     // ---- prior and input terms act on the variables directly
@@ -391,6 +413,7 @@ class Engine {
       e.prior = sp / (F_ * kPoseLatent);
       e.input = si / (F_ * kVars);
     }
+    prof.energies += since(tE);
     e.total = st.foot * e.foot + st.collision * e.collision + st.contact * e.contact + st.smooth * e.smooth +
               opt_.prior * e.prior + opt_.input * e.input + (opt_.hardAnchors ? 0.0 : opt_.anchor * e.anchor);
     return e;
@@ -482,6 +505,7 @@ class Engine {
   std::vector<Run> runs_;
   std::vector<int> pivot_;
   std::vector<Vec3> nearest_;  // per frame × body point: nearest contact sample of the last query
+  std::vector<int> nearestSample_;  // its sample index (the next query's hint)
   bool nearestValid_ = false;
   std::vector<Hit> hits_;  // penetrating vertices of one frame (reused)
   std::vector<SdfCache> sdfCache_;  // per frame × sample vertex: position and distance at the last lookup
@@ -511,6 +535,7 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
   nn::Adam adam(eng.optimized(), ao);
   for (std::size_t s = 0; s < options.stages.size(); ++s) {
     const MotionStage& st = options.stages[s];
+    const auto ts = std::chrono::steady_clock::now();
     adam.setLr(st.lr);
     for (int it = 0; it < st.iterations; ++it) {
       MotionEnergies e = eng.evaluate(st, true, it == 0, it);
@@ -521,8 +546,11 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
         for (int f = 0; f < eng.frames(); ++f)
           if (eng.anchored(f))
             for (nn::Parameter* p : eng.optimized()) p->grad.data.row(f).setZero();
+      const auto ta = std::chrono::steady_clock::now();
       adam.step();
+      eng.prof.adam += std::chrono::duration<double>(std::chrono::steady_clock::now() - ta).count();
     }
+    eng.prof.stageSeconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count());
     if (!res.history.empty() && int(s) == int(options.stages.size()) - 1) res.pivot = eng.pivot();
   }
   res.frames = eng.current();
@@ -530,6 +558,7 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
   res.after.stage = int(options.stages.size()) - 1;
   res.after.iteration = options.stages.back().iterations;
   if (res.pivot.empty()) res.pivot = eng.pivot();
+  res.profile = eng.prof;
   res.bodies = decodeMotionFrames(*problem.prior, res.frames, problem.beta);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;

@@ -431,6 +431,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     res.before = o.before;
     res.after = o.after;
     res.history = std::move(o.history);
+    res.optimizerProfile = o.profile;
     mf = std::move(o.frames);
   }
   res.seconds.optimize = since(t3);

@@ -40,6 +40,11 @@ class ContactIndex {
   /// the true surface distance that is exact whenever the nearest sample lies on the closest
   /// triangle (the usual case).
   ContactHit nearestSurface(const Vec3& q) const;
+  /// The same with a hint (a sample index, e.g. the previous answer for a point that moved a
+  /// little): its distance bounds the search, which then visits few nodes. Same nearest distance;
+  /// on an exact tie the hint is kept. hint < 0 = no hint.
+  ContactHit nearest(const Vec3& q, int hint) const;
+  ContactHit nearestSurface(const Vec3& q, int hint) const;
   /// All samples within radius r of q, as (sample index, squared distance), sorted by index.
   /// `out` is cleared and reused (keeps its capacity).
   void radius(const Vec3& q, float r, std::vector<std::pair<std::uint32_t, float>>& out) const;

@@ -123,6 +123,18 @@ struct MotionEnergies {
   double penetratingFraction = 0;  ///< mean over frames of the fraction of sample vertices with SDF < 0
 };
 
+/// Where optimizeMotion's time went (wall seconds, all stages; `longmotion bench` reports it).
+struct MotionOptimizerProfile {
+  double decoder = 0;    ///< PosePrior decoder forward (latent → 6D pose)
+  double body = 0;       ///< body forward (joints + sample/part vertices)
+  double energies = 0;   ///< collision (SDF), contact (KD-tree), smoothness, feet, anchors, prior/input
+  double backward = 0;   ///< tape backward: body and decoder
+  double adam = 0;       ///< Adam updates
+  std::vector<double> stageSeconds;  ///< per stage, its iterations in total
+  int evaluations = 0;   ///< energy evaluations (iterations + before/after)
+  int bodyPoints = 0;    ///< posed points per frame (vertex subset + joints)
+};
+
 struct MotionOptimizerResult {
   std::vector<MotionFrame> frames;      ///< optimized variables
   std::vector<BodyParams> bodies;       ///< decoded (pose = clean 6D of the decoded rotations, β set)
@@ -132,6 +144,7 @@ struct MotionOptimizerResult {
   MotionEnergies before, after;
   std::vector<int> pivot;               ///< per frame, found at the last stage's start: 0 left, 1 right, −1 none
   double seconds = 0;                   ///< wall time of optimize()
+  MotionOptimizerProfile profile;
 };
 
 struct MotionProblem {

@@ -104,6 +104,7 @@ struct SynthesisResult {
   std::vector<std::uint32_t> contactParts;  ///< per frame, as given to the optimizer
   MotionEnergies before, after;         ///< optimizer energies (zero when not optimized)
   std::vector<MotionEnergies> history;
+  MotionOptimizerProfile optimizerProfile;  ///< where the optimizer's time went
   std::optional<SitTarget> sit;         ///< the seat used (sit)
   StageTimes seconds;
 };
