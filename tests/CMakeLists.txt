@@ -10,6 +10,11 @@ foreach(src ${LM_TEST_SOURCES})
   target_compile_definitions(${name} PRIVATE
     LM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" LM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   add_test(NAME ${name} COMMAND ${name} --log_level=test_suite)
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT
-    "LONGMOTION_CLI=${CMAKE_BINARY_DIR}/longmotion;LM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  set(env "LONGMOTION_CLI=${CMAKE_BINARY_DIR}/longmotion;LM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  if(LONGMOTION_SANITIZE)
+    # ASan + UBSan (build-asan) run 3-10x slower: tests skip wall-clock budgets when LM_SANITIZER is set
+    list(APPEND env "LM_SANITIZER=1")
+    set_tests_properties(${name} PROPERTIES TIMEOUT 3000)
+  endif()
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${env}")
 endforeach()

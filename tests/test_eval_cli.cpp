@@ -63,7 +63,7 @@ BOOST_AUTO_TEST_CASE(limit_1_end_to_end_within_30_s) {
   BOOST_TEST_MESSAGE("eval --limit 1: " << s << " s");
   BOOST_TEST_INFO(r.err);
   BOOST_REQUIRE(r.code == 0);
-  BOOST_TEST(s < 30.0);
+  if (!std::getenv("LM_SANITIZER")) BOOST_TEST(s < 30.0);  // the sanitizer build (build-asan) is 5-10x slower
   // progress lines and the elapsed time
   BOOST_TEST(r.err.find("table 1:") != std::string::npos);
   BOOST_TEST(r.err.find("[1/") != std::string::npos);
