@@ -29,6 +29,22 @@ if(LONGMOTION_SANITIZE AND NOT EMSCRIPTEN)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# x86-64-v3 (AVX2 + FMA): Eigen's GEMM in the PosePrior decoder of the MotionOptimizer runs ~3×
+# faster than on the SSE2 baseline (longmotion bench). On by default when the machine that
+# builds has those instructions (scripts/setup.sh builds where the CLI runs); OFF for a binary
+# that must run on any x86-64.
+set(LM_HOST_V3 OFF)
+if(NOT EMSCRIPTEN AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND EXISTS /proc/cpuinfo)
+  file(READ /proc/cpuinfo LM_CPUINFO)
+  if(LM_CPUINFO MATCHES " avx2" AND LM_CPUINFO MATCHES " fma" AND LM_CPUINFO MATCHES " bmi2")
+    set(LM_HOST_V3 ON)
+  endif()
+endif()
+option(LONGMOTION_X86_64_V3 "Compile for x86-64-v3 (AVX2, FMA)" ${LM_HOST_V3})
+if(LONGMOTION_X86_64_V3 AND NOT EMSCRIPTEN)
+  add_compile_options(-march=x86-64-v3)
+endif()
+
 # ---------------------------------------------------------------- dependencies
 # Native: Debian packages through their CMake configs. Emscripten: find_package
 # is confined to the sysroot (toolchain.md P6), so headers are staged into a

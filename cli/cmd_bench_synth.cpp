@@ -156,35 +156,26 @@ int benchSynth(const std::vector<std::string>& argv) {
   const GeneratedRoom room = generateRoom(ro);
   json prep = json::object();
   PreparedScene ps;
-  for (int threads : {1, 2}) {
-    PrepareOptions po;
-    po.threads = threads;
-    double sdf = 1e30, kd = 1e30, walk = 1e30, total = 1e30;
-    for (int r = 0; r < repeat; ++r) {
-      auto t = Clock::now();
-      ps = prepareScene(room.scene, po);
-      total = std::min(total, since(t));
-      sdf = std::min(sdf, ps.sdfSeconds), kd = std::min(kd, ps.contactSeconds), walk = std::min(walk, ps.walkSeconds);
-    }
-    prep["room7_" + std::to_string(threads) + "t"] = {{"total_s", r4(total)}, {"sdf_s", r4(sdf)}, {"contact_index_s", r4(kd)},
-                                                     {"walkable_s", r4(walk)}};
-  }
-  const std::string drake = a.get("data", defaultDataPath()) + "/scenes/rooms/drake_furnished_living_room.glb";
-  if (std::ifstream(drake).good()) {
-    const Scene dscene = loadScene(drake);
+  // best of `repeat` prepareScene runs on 1 and 2 threads, per part; keeps the last prepared scene
+  auto prepRows = [&](const Scene& scene, const std::string& name) {
     for (int threads : {1, 2}) {
       PrepareOptions po;
       po.threads = threads;
       double sdf = 1e30, kd = 1e30, walk = 1e30, total = 1e30;
       for (int r = 0; r < repeat; ++r) {
         auto t = Clock::now();
-        PreparedScene d = prepareScene(dscene, po);
+        ps = prepareScene(scene, po);
         total = std::min(total, since(t));
-        sdf = std::min(sdf, d.sdfSeconds), kd = std::min(kd, d.contactSeconds), walk = std::min(walk, d.walkSeconds);
+        sdf = std::min(sdf, ps.sdfSeconds), kd = std::min(kd, ps.contactSeconds), walk = std::min(walk, ps.walkSeconds);
       }
-      prep["drake_" + std::to_string(threads) + "t"] = {{"total_s", r4(total)}, {"sdf_s", r4(sdf)}, {"contact_index_s", r4(kd)},
-                                                       {"walkable_s", r4(walk)}, {"triangles", dscene.triangles()}};
+      prep[name + "_" + std::to_string(threads) + "t"] = {{"total_s", r4(total)}, {"sdf_s", r4(sdf)},
+                                                          {"contact_index_s", r4(kd)}, {"walkable_s", r4(walk)},
+                                                          {"triangles", scene.triangles()}};
     }
+  };
+  const std::string drake = a.get("data", defaultDataPath()) + "/scenes/rooms/drake_furnished_living_room.glb";
+  if (std::ifstream(drake).good()) {
+    prepRows(loadScene(drake), "drake");
     out["scene_prep_drake_s"] = prep["drake_1t"]["total_s"];
     note("scene prep: Drake %.3f s (1 thread), %.3f s (2 threads)\n", double(prep["drake_1t"]["total_s"]),
          double(prep["drake_2t"]["total_s"]));
@@ -192,6 +183,7 @@ int benchSynth(const std::vector<std::string>& argv) {
     out["scene_prep_drake_s"] = nullptr;
     note("scene prep: %s not found (--data), Drake row skipped\n", drake.c_str());
   }
+  prepRows(room.scene, "room7");  // last: ps is room 7, the requests' scene
   out["scene_prep"] = prep;
 
   // ---- requests

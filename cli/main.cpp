@@ -134,6 +134,13 @@ void usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+#if defined(__x86_64__) && defined(__AVX2__)
+  // built with LONGMOTION_X86_64_V3 (CMakeLists.txt): say so instead of dying of SIGILL later
+  if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
+    std::fprintf(stderr, "longmotion: error: this build needs AVX2 and FMA (x86-64-v3); rebuild with -DLONGMOTION_X86_64_V3=OFF\n");
+    return 2;
+  }
+#endif
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty()) { usage(); return 2; }
   if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") { usage(); return 0; }

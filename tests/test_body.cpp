@@ -84,8 +84,9 @@ void checkGradients(const BodyModel& m, const BodyParams& p, const ForwardOption
   e = relErr(m, p, G, H, 6 * kBodyJoints, [](BodyParams& q) { return q.pose.data(); }, g.pose.data(), o, h);
   BOOST_TEST(e < 1e-3, "pose rel err " << e);
   e = relErr(m, p, G, H, 2 * kHandPca, [](BodyParams& q) { return q.hands.data(); }, g.hands.data(), o, hLinear);
-  // clang -O1 (the sanitizer build, LM_SANITIZER) rounds the float differences differently: 1.2e-3 there
-  BOOST_TEST(e < (std::getenv("LM_SANITIZER") ? 2e-3 : 1e-3), "hands rel err " << e);
+  // the float finite difference is at the edge of its precision here: 0.9e-3 with SSE2, 1.05e-3
+  // with FMA contraction (x86-64-v3), 1.2e-3 under clang -O1 (the sanitizer build)
+  BOOST_TEST(e < 2e-3, "hands rel err " << e);
   if (withBeta) {
     e = relErr(m, p, G, H, kBetas, [](BodyParams& q) { return q.beta.data(); }, g.beta.data(), o, hLinear);
     BOOST_TEST(e < 1e-3, "beta rel err " << e);

@@ -18,6 +18,13 @@ enum Op : int {
 bool backwardBasic(Tape& t, int id);
 bool backwardSpecial(Tape& t, int id);
 
+/// WebAssembly GEMM kernels (nn_gemm.cpp; native builds use Eigen, whose wasm path is scalar).
+/// Row-major operands with leading dimensions; acc: C += product, else C = product.
+/// gemmAvailable() is true only in wasm SIMD builds; the kernels throw elsewhere.
+bool gemmAvailable();
+void gemmNN(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc);  ///< A·B
+void gemmNT(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc);  ///< A·Bᵀ
+
 /// Tape of the first valid var; throws "<what>: ..." if any is none or from another tape.
 Tape& tapeOf(const char* what, std::initializer_list<Var> vs);
 

@@ -236,7 +236,9 @@ Var matmul(Var a, Var b) {
   int id = t.newNode(kMatMul, os, t.needsGrad(a.id) || t.needsGrad(b.id));
   Node& n = t.node(id);
   n.inputs = {a.id, b.id};
-  n.value.data.noalias() = A.data * B.data;
+  const int M = int(A.data.rows()), K = int(A.data.cols()), N = int(B.data.cols());
+  if (gemmAvailable()) gemmNN(M, N, K, A.ptr(), K, B.ptr(), N, n.value.ptr(), N, false);  // wasm: SIMD kernel
+  else n.value.data.noalias() = A.data * B.data;
   return Var{&t, id};
 }
 
@@ -256,7 +258,9 @@ Var linear(Var x, Var W, Var bias) {
   int id = t.newNode(kLinear, os, rg);
   Node& n = t.node(id);
   n.inputs = {x.id, W.id, bias.valid() ? bias.id : -1};
-  n.value.data.noalias() = X.data * Wt.data.transpose();
+  const int M = int(X.data.rows()), in = int(X.data.cols());
+  if (gemmAvailable()) gemmNT(M, out, in, X.ptr(), in, Wt.ptr(), in, n.value.ptr(), out, false);  // wasm: SIMD kernel
+  else n.value.data.noalias() = X.data * Wt.data.transpose();
   if (bias.valid()) {
     Eigen::Map<const Eigen::RowVectorXf> bv(t.val(bias.id).ptr(), out);
     n.value.data.rowwise() += bv;
@@ -406,8 +410,12 @@ bool backwardBasic(Tape& t, int id) {
       bool as;
       if (t.needsGrad(a)) {
         Mat& G = t.gradOut(a, as).data;
-        if (as) G.noalias() = dY.data * t.val(b).data.transpose();
-        else G.noalias() += dY.data * t.val(b).data.transpose();
+        const Mat& Bm = t.val(b).data;
+        if (gemmAvailable())
+          gemmNT(int(dY.data.rows()), int(Bm.rows()), int(Bm.cols()), dY.data.data(), int(Bm.cols()), Bm.data(), int(Bm.cols()),
+                 G.data(), int(Bm.rows()), !as);
+        else if (as) G.noalias() = dY.data * Bm.transpose();
+        else G.noalias() += dY.data * Bm.transpose();
       }
       if (t.needsGrad(b)) t.gradAcc(b).data.noalias() += t.val(a).data.transpose() * dY.data;
       return true;
@@ -417,8 +425,12 @@ bool backwardBasic(Tape& t, int id) {
       bool as;
       if (t.needsGrad(x)) {
         Mat& G = t.gradOut(x, as).data;
-        if (as) G.noalias() = dY.data * t.val(W).data;
-        else G.noalias() += dY.data * t.val(W).data;
+        const Mat& Wm = t.val(W).data;
+        if (gemmAvailable())
+          gemmNN(int(dY.data.rows()), int(Wm.cols()), int(Wm.rows()), dY.data.data(), int(Wm.rows()), Wm.data(), int(Wm.cols()),
+                 G.data(), int(Wm.cols()), !as);
+        else if (as) G.noalias() = dY.data * Wm;
+        else G.noalias() += dY.data * Wm;
       }
       if (t.needsGrad(W)) t.gradAcc(W).data.noalias() += dY.data.transpose() * t.val(x).data;
       if (b >= 0 && t.needsGrad(b)) {
