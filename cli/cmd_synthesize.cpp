@@ -143,7 +143,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
         "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--interp] [--json]\n"
-        "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,20,5,0;50,0.01,0.5,10,5,3\";\n"
+        "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
         "  sub-goal bodies from the CVAE; 2-second segments from RouteNet + PoseNet; optimized against\n"

@@ -80,7 +80,9 @@ struct SynthesisRequest {
   bool optimize = true;           ///< run the MotionOptimizer
   bool useNetworks = true;        ///< false: linear interpolation between the sub-goal bodies (baseline)
   /// Default: two stages at lr 0.01 with a 10× heavier smoothness term and E_foot 3 (stage 1:
-  /// 20 it, contact 1, collision 20, smooth 5; stage 2: 50 it, 0.5, 10, 5, foot 3; E_col is per 100 vertices, see motion_optimizer.h). The reference's
+  /// 20 it, contact 1, collision 2, smooth 5; stage 2: 50 it, 0.5, 1, 5, foot 3; E_col per 100 vertices, see
+  /// motion_optimizer.h; collision 20/10 gave non-collision 0.998 but contact 0.908 over issue 7's
+  /// 20 runs, 2/1 gives 0.995 and 0.994). The reference's
   /// weights (MotionOptimizerOptions' defaults: lr 0.02, smooth 0.5) leave Adam's per-step noise in
   /// the motion: on the demo walk they give jerk 1130 m/s³ and foot skating 0.96 m/s, these 311 and
   /// 0.72 (captured walks: 140–310 and 0.2–0.3).
