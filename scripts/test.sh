@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every test: the Boost.Test suites through CTest (native), then the WebAssembly build.
+# Runs every test: the Boost.Test suites through CTest (native), the WebAssembly build and the Node
+# tests, then the sanitizer build (ASan + UBSan) with the whole suite again and a short run of every fuzzer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export NODE_PATH=/usr/share/nodejs
@@ -10,3 +11,16 @@ if [ ! -f build-wasm/build.ninja ]; then
 fi
 cmake --build build-wasm -j "$(nproc)"
 node --test wasm/tests/*.test.mjs tests/js/*.test.mjs web/tests/*.test.mjs
+
+# Sanitizers (issue 12): everything again with clang under AddressSanitizer + UndefinedBehaviorSanitizer
+# (-O1, no recovery: the first report fails the test), the whole CTest suite, then every libFuzzer
+# target for 15 s from its seed corpus (scripts/fuzz.sh; seeds made by our own writers).
+if [ ! -f build-asan/build.ninja ]; then
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
+    -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DLONGMOTION_FUZZ=ON >/dev/null
+fi
+cmake --build build-asan -j "$(nproc)"
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+(cd build-asan && ctest --output-on-failure -j "$(nproc)")
+bash scripts/fuzz.sh "${LM_FUZZ_SECONDS:-15}" build-asan
