@@ -96,9 +96,8 @@ test('full default synthesis in a generated room, compared with the native CLI',
   // sub-goal bodies within 1e-4 m. The optimized in-between frames are compared loosely: 70 Adam
   // steps amplify the float-rounding differences of every evaluation (Eigen's SSE packets
   // natively, scalar Eigen in wasm) — natively too, a 1e-6 m change of the input frames moves
-  // the optimized joints by ~1e-4 m, and wasm vs native differ by a few mm (71 mm before the
-  // optimizer's energies were made continuous) — so only the networks' motion (next test)
-  // matches within 1e-4 m frame by frame.
+  // the optimized joints by ~1e-4 m, and wasm vs native differ by mm to cm (below) — so only the
+  // networks' motion (next test) matches within 1e-4 m frame by frame.
   const summary = JSON.parse(await native);
   const nat = JSON.parse(readFileSync(nativeJson, 'utf8'));
   assert.equal(nat.frames, F, 'same number of frames');
@@ -107,7 +106,9 @@ test('full default synthesis in a generated room, compared with the native CLI',
   assert.ok(anchored < 1e-4, `sub-goal bodies: max joint difference wasm vs native ${anchored} m`);
   const whole = jointDiff(nat, res, range(F));
   t.diagnostic(`optimized motion: max joint difference wasm vs native ${whole.toFixed(4)} m (sub-goal bodies ${anchored.toExponential(2)} m)`);
-  assert.ok(whole < 0.02, `optimized motion: max joint difference wasm vs native ${whole} m (a chaotic optimizer again?)`);
+  // measured 6.3 mm with an SSE2 native build, 27 mm with x86-64-v3 (FMA) native; 71 mm before the
+  // optimizer's energies were made continuous
+  assert.ok(whole < 0.05, `optimized motion: max joint difference wasm vs native ${whole} m (a chaotic optimizer again?)`);
   for (const k of ['segments', 'seconds', 'route_length_m', 'goal_err_m'])
     assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 1e-3, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
   for (const k of ['non_collision', 'contact'])
