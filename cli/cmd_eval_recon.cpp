@@ -2,6 +2,7 @@
 // and end bodies (design §8) for every trained variant in a models folder and the linear
 // interpolation baseline, per class group; and the sub-goal CVAE at held-out sub-goals
 // (penetration, diversity, sitting at seated sub-goals). Markdown + JSON.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -141,6 +142,7 @@ int evalRecon(const std::vector<std::string>& argv) {
     const auto& glute = body.contactParts.at("gluteus");
     double pen = 0, apd = 0;
     long penN = 0, apdN = 0, seated = 0, sat = 0;
+    std::vector<float> seatDist, gluteAboveSupport;  // seated samples: gluteus–seat distance, lowest gluteus above the support
     nn::Rng rng(12345);
     for (size_t i = 0; i < sgs.size(); i += 16) {
       std::vector<int> part(sgs.begin() + i, sgs.begin() + std::min(sgs.size(), i + 16));
@@ -163,9 +165,14 @@ int evalRecon(const std::vector<std::string>& argv) {
             std::vector<OrientedBox> seats;
             for (const auto& ob : b.boxes[size_t(s)])
               if (ob.seat) seats.push_back(ob);
-            float best = 1e9f;
-            for (int q : glute) best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
+            float best = 1e9f, low = 1e9f;
+            for (int q : glute) {
+              best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
+              low = std::min(low, ws.vertices(q, 1));
+            }
             if (best <= 0.05f) sitHits[size_t(s)]++;
+            seatDist.push_back(best);
+            gluteAboveSupport.push_back(low - b.support.ptr()[s]);
           }
         }
       }
@@ -180,13 +187,20 @@ int evalRecon(const std::vector<std::string>& argv) {
     }
     const double penPct = penN ? 100 * pen / penN : 0, apdM = apdN ? apd / apdN : 0;
     const double sitRate = seated ? double(sat) / seated : std::nan("");
+    auto median = [](std::vector<float> x) {
+      if (x.empty()) return std::nan("");
+      std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
+      return double(x[x.size() / 2]);
+    };
     J["cvae"][v] = {{"subgoals", sgs.size()}, {"samples", K}, {"penetration_pct", penPct}, {"apd_m", apdM},
-                    {"seated_subgoals", seated / K}, {"sit_rate", sitRate}};
+                    {"seated_subgoals", seated / K}, {"sit_rate", sitRate},
+                    {"seated_gluteus_seat_distance_median_m", median(seatDist)},
+                    {"seated_gluteus_above_support_median_m", median(gluteAboveSupport)}};
     char line[256];
     std::snprintf(line, sizeof line, "| %s | %.2f | %.3f | %ld | %.2f |\n", v.c_str(), penPct, apdM, seated / K, sitRate);
     md += line;
-    std::fprintf(stderr, "eval recon: cvae %-6s penetration %.2f %%  APD %.3f m  sit %.2f (%ld seated)\n", v.c_str(), penPct, apdM,
-                 sitRate, seated / K);
+    std::fprintf(stderr, "eval recon: cvae %-6s penetration %.2f %%  APD %.3f m  sit %.2f (%ld seated; gluteus-seat median %.3f m, lowest gluteus %.3f m above the support)\n",
+                 v.c_str(), penPct, apdM, sitRate, seated / K, median(seatDist), median(gluteAboveSupport));
   }
   fs::create_directories(out);
   writeFileAtomic(out + "/recon_" + splitS + ".md", md);

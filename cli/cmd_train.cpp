@@ -14,6 +14,7 @@
 #include "longmotion/nn/optim.h"
 #include "longmotion/pose_prior.h"
 #include "longmotion/retarget.h"
+#include "longmotion/rotations.h"
 #include "plot.h"
 
 namespace lm::cli {
@@ -55,19 +56,23 @@ int trainPosePrior(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
         "usage: longmotion train pose-prior [--data DIR] [--epochs N] [--batch B] [--lr LR] [--kl W]\n"
-        "                                   [--seed S] [--out FILE] [--log DIR]\n"
+        "                                   [--augment-deg D] [--seed S] [--out FILE] [--log DIR]\n"
         "  Trains the 32-d pose VAE (126 6D -> 512 -> 512 -> 32 -> 512 -> 512 -> 126) on the training\n"
         "  subjects of DIR/mocap/cmu (default $LONGMOTION_DATA or ../shared/data) and their mirror\n"
         "  images. Writes FILE (default models/pose_prior.safetensors, float16) with checkpoints every\n"
-        "  10 epochs, and LOG/pose_prior.csv + pose_prior.svg (default out/train).\n");
+        "  10 epochs, and LOG/pose_prior.csv + pose_prior.svg (default out/train).\n"
+        "  --augment-deg D: every epoch each joint rotation of each training pose is turned by a fresh\n"
+        "  random rotation (axis-angle components ~ N(0, D deg), default 4) — input and target alike —\n"
+        "  so the prior also covers poses near, not only at, the training poses.\n");
     return 0;
   }
-  Args a(argv, {}, {"data", "epochs", "batch", "lr", "kl", "seed", "out", "log"}, "train pose-prior");
+  Args a(argv, {}, {"data", "epochs", "batch", "lr", "kl", "augment-deg", "seed", "out", "log"}, "train pose-prior");
   const std::string data = a.get("data", defaultDataPath());
   const int epochs = a.integer("epochs", 150, 1, 100000);
   const int batch = a.integer("batch", 256, 1, 65536);
   const float lr = float(a.number("lr", 1e-3, 1e-7, 1.0));
-  const float klWeight = float(a.number("kl", 1e-3, 0.0, 10.0));
+  const float klWeight = float(a.number("kl", 3e-3, 0.0, 10.0));  // models/README.md: with --augment-deg 4, 5.2 deg on the test subjects
+  const float augmentRad = float(a.number("augment-deg", 4.0, 0.0, 45.0) * M_PI / 180.0);
   const int seed = a.integer("seed", 1, 0, 1 << 30);
   const std::string out = a.get("out", modelsDefault() + "/pose_prior.safetensors");
   const std::string logDir = a.get("log", "out/train");
@@ -108,6 +113,17 @@ int trainPosePrior(const std::vector<std::string>& argv) {
     for (size_t b0 = 0; b0 + batch <= order.size(); b0 += batch) {
       x.resize(nn::Shape{batch, kPoseDim});
       for (int i = 0; i < batch; ++i) std::copy_n(train.poses[order[b0 + i]].data(), kPoseDim, x.ptr() + i * kPoseDim);
+      // Augmentation (the held-out subjects show poses no training subject holds, e.g. 14_06's
+      // stretches; 12k training poses fit in a thin manifold): R <- R Exp(w), w ~ N(0, sigma^2 I)
+      if (augmentRad > 0)
+        for (int i = 0; i < batch * kBodyJoints; ++i) {
+          float* q = x.ptr() + 6 * i;
+          const Eigen::Vector3f w(augmentRad * rng.normal(), augmentRad * rng.normal(), augmentRad * rng.normal());
+          const float ang = w.norm();
+          if (ang < 1e-8f) continue;
+          const Mat3 R = rot6dToMatrix(q) * Eigen::AngleAxisf(ang, w / ang).toRotationMatrix();
+          matrixToRot6d(R, q);
+        }
       tape.clear();
       nn::Var vx = tape.constant(x);
       nn::Var mu, logvar;

@@ -37,6 +37,8 @@ struct Common {
   bool noScene = false, routeTOnly = false, resume = false, keepBest = false;
   int epochs = 0, batch = 0, threads = 2, seed = 1, limit = 0;
   float lr = 0;
+  float jointLoss = 0;  // weight of the joint term of route / pose training (ours)
+  std::string prior;
 };
 
 /// File stem of a trained network: <kind>_<variant>[_noscene][_tonly].
@@ -217,7 +219,9 @@ std::vector<int> limited(std::vector<int> v, int limit) {
 }
 
 std::map<std::string, std::string> trainMeta(const Common& o, const nlohmann::json& res) {
-  return {{"dataset", fs::path(o.data).filename().string()}, {"result", res.dump()}, {"seed", std::to_string(o.seed)}};
+  std::map<std::string, std::string> m = {{"dataset", fs::path(o.data).filename().string()}, {"result", res.dump()}, {"seed", std::to_string(o.seed)}};
+  if (o.jointLoss > 0) m["joint_loss"] = std::to_string(o.jointLoss);
+  return m;
 }
 
 // ---------------------------------------------------------------- per network
@@ -267,6 +271,16 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
   std::vector<std::unique_ptr<BaseNet>> bases;
   std::unique_ptr<RouteNet> frozen;
   const uint64_t netSeed = mixSeed(std::uint64_t(o.seed), kind == "route" ? 11 : kind == "pose" ? 12 : 13);
+  // joint term (ours route / pose): the prior and one body context per replica thread
+  std::unique_ptr<PosePrior> jointPrior;
+  std::vector<SegmentJointTerm> jterms(size_t(std::max(1, o.threads)));
+  const bool useJoints = o.jointLoss > 0 && cfg.variant == NetVariant::Ours && (kind == "route" || kind == "pose");
+  if (useJoints) {
+    jointPrior = std::make_unique<PosePrior>(1);
+    jointPrior->load(o.prior);
+    for (auto& jt : jterms) jt = SegmentJointTerm{jointPrior.get(), segmentJointContext(body), o.jointLoss};
+  }
+  auto jtOf = [&](int r) { return useJoints ? &jterms[size_t(r)] : nullptr; };
   auto valSegments = [&](const std::vector<int>& idx, const std::function<double(const SegmentBatch&)>& f) {
     double s = 0;
     int n = 0;
@@ -286,12 +300,12 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
       makeSegmentBatch(d, idx, body, bo, &rng, b);
       nn::Tape& t = *tapes[size_t(r)];
       t.clear();
-      nn::Var loss = routeLoss(t, *routes[size_t(r)], b);
+      nn::Var loss = routeLoss(t, *routes[size_t(r)], b, jtOf(r));
       t.backward(loss);
       return double(loss.value().item());
     };
     L.validate = [&](const std::vector<int>& idx) {
-      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(routeLoss(t, *routes[0], b).value().item()); });
+      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(routeLoss(t, *routes[0], b, jtOf(0)).value().item()); });
     };
   } else if (kind == "pose") {
     NetConfig rc = cfg;
@@ -302,19 +316,20 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
     nn::loadParams(frozen->params(), rpath);
     poses = makeReplicas<PoseNet>(cfg, o.threads, netSeed);
     L.replicas = storesOf(poses);
-    auto routeOf = [&](const SegmentBatch& b) { nn::Tape t; return frozen->forward(t, b).value(); };
-    L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
+    // captured by value below: this lambda ends with the block, the loop runs after it
+    auto routeOf = [&frozen](const SegmentBatch& b) { nn::Tape t; return frozen->forward(t, b).value(); };
+    L.step = [&, routeOf](int r, const std::vector<int>& idx, nn::Rng& rng, double) {
       SegmentBatch b;
       makeSegmentBatch(d, idx, body, bo, &rng, b);
       const nn::Tensor route = routeOf(b);  // frozen: its own tape, no gradient reaches it
       nn::Tape& t = *tapes[size_t(r)];
       t.clear();
-      nn::Var loss = poseLoss(t, *poses[size_t(r)], b, route);
+      nn::Var loss = poseLoss(t, *poses[size_t(r)], b, route, jtOf(r));
       t.backward(loss);
       return double(loss.value().item());
     };
-    L.validate = [&](const std::vector<int>& idx) {
-      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(poseLoss(t, *poses[0], b, routeOf(b)).value().item()); });
+    L.validate = [&, routeOf](const std::vector<int>& idx) {
+      return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(poseLoss(t, *poses[0], b, routeOf(b), jtOf(0)).value().item()); });
     };
   } else {
     bases = makeReplicas<BaseNet>(cfg, o.threads, netSeed);
@@ -332,8 +347,9 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
       return valSegments(idx, [&](const SegmentBatch& b) { nn::Tape t; return double(baseLoss(t, *bases[0], b).value().item()); });
     };
   }
-  std::fprintf(stderr, "train %s: %zu training / %zu validation segments, %d epochs, batch %d, %d thread(s), %lld parameters\n",
-               name.c_str(), L.train.size(), L.val.size(), L.epochs, L.batch, o.threads, (long long)L.replicas[0]->numel());
+  std::fprintf(stderr, "train %s: %zu training / %zu validation segments, %d epochs, batch %d, %d thread(s), %lld parameters%s\n",
+               name.c_str(), L.train.size(), L.val.size(), L.epochs, L.batch, o.threads, (long long)L.replicas[0]->numel(),
+               useJoints ? (", joint loss x" + std::to_string(o.jointLoss)).c_str() : "");
   nlohmann::json res = runLoop(L, o.out, o.resume);
   saveNet(*L.replicas[0], cfg, kind == "base" ? "base" : kind, o.out + "/" + name + ".safetensors", true, trainMeta(o, res));
   res["out"] = o.out + "/" + name + ".safetensors";
@@ -425,7 +441,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     std::printf(
         "usage: longmotion train %s [--model paper|ours] [--data FILE] [--epochs N] [--batch B] [--lr LR]\n"
         "              [--threads T] [--seed S] [--out DIR] [--no-scene] [--route-t-only] [--resume] [--keep-best]\n"
-        "              [--limit N]\n"
+        "              [--limit N] [--joint-loss W] [--prior FILE]\n"
         "  Trains %s on the dataset FILE (default out/dataset.safetensors; `train all` builds it first\n"
         "  when missing, from $LONGMOTION_DATA or ../shared/data). Writes DIR/<kind>_<model>[_noscene].safetensors\n"
         "  (float16, default DIR = models), per-epoch checkpoints in DIR/checkpoints (--resume continues\n"
@@ -433,12 +449,14 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
         "  frozen route), cvae and base, the no-scene and t-only ablations of ours, and evaluates on the\n"
         "  test subjects (DIR/logs/recon_test.md, .json). --limit N uses only N samples per split.\n"
         "  --keep-best keeps the epoch with the lowest validation loss (the validation subject only walks,\n"
-        "  so by default the last epoch is kept).\n",
+        "  so by default the last epoch is kept). --joint-loss W (ours route / pose; default 3) adds W x\n"
+        "  the mean distance (m) of the 22 body joints to the target's, the body posed in the graph with\n"
+        "  the pose prior --prior (default models/pose_prior.safetensors).\n",
         kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());
     return 0;
   }
   Args a(argv, {"no-scene", "route-t-only", "resume", "keep-best"},
-         {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior"}, "train " + kind);
+         {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior", "joint-loss"}, "train " + kind);
   Common o;
   o.data = a.get("data", "out/dataset.safetensors");
   o.out = a.get("out", modelsDir());
@@ -454,6 +472,8 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   o.seed = a.integer("seed", 1, 0, 1 << 30);
   o.limit = a.integer("limit", 0, 0, 1 << 30);
   const std::string prior = a.get("prior", modelsDir() + "/pose_prior.safetensors");
+  o.prior = prior;
+  o.jointLoss = float(a.number("joint-loss", 3.0, 0.0, 1000.0));  // models/README.md: 0 / 1 / 3 measured
   if (o.routeTOnly && kind != "route" && kind != "all") throw Error("--route-t-only: applies to train route only");
   const auto t0 = std::chrono::steady_clock::now();
   if (!fs::exists(o.data)) {

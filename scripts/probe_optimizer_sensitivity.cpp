@@ -4,7 +4,7 @@
 // the optimizer's phase profile. Not part of the build; from the repo root after the native build:
 //   g++ -O2 -march=x86-64-v3 -std=c++17 -I core/include -I/usr/include/eigen3 \
 //       scripts/probe_optimizer_sensitivity.cpp build/liblongmotion_core.a -lpthread -o /tmp/probe
-//   /tmp/probe REPS [EPS]        (env: NOCOL NOCONT NOFOOT NOINPUT NOPRIOR HANDS IT1 IT2 LR SAMPLE PART REFRESH HIST PROF)
+//   /tmp/probe REPS [EPS]        (env: MODELS (weights folder, default models) NOCOL NOCONT NOFOOT NOINPUT NOPRIOR HANDS IT1 IT2 LR SAMPLE PART REFRESH HIST PROF)
 #include "longmotion/synthesizer.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/room_generator.h"
@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   GeneratedRoom room = generateRoom(ro);
   PreparedScene ps = prepareScene(room.scene);
   BodyModel body = buildMannequin();
-  SynthesisModels models = SynthesisModels::load("models");
+  SynthesisModels models = SynthesisModels::load(getenv("MODELS") ? getenv("MODELS") : "models");
   SynthesisRequest rq; rq.start = {0.5f, 4.63f}; rq.end = {2.9f, 1.0f}; rq.seed = 1; rq.optimize = false;
   SynthesisResult r0 = synthesize(models, ps, body, rq);
   MotionProblem mp; mp.model = &body; mp.prior = models.prior.get(); mp.beta = rq.beta; mp.sdf = &ps.sdf; mp.contacts = &ps.contacts;
