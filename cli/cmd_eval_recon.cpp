@@ -142,7 +142,7 @@ int evalRecon(const std::vector<std::string>& argv) {
     const auto& glute = body.contactParts.at("gluteus");
     double pen = 0, apd = 0;
     long penN = 0, apdN = 0, seated = 0, sat = 0;
-    std::vector<float> seatDist, gluteAboveSupport;  // seated samples: gluteus–seat distance, lowest gluteus above the support
+    std::vector<float> seatDist, gluteAboveSeat;  // seated samples: gluteus–seat distance, lowest gluteus above the seat top
     nn::Rng rng(12345);
     for (size_t i = 0; i < sgs.size(); i += 16) {
       std::vector<int> part(sgs.begin() + i, sgs.begin() + std::min(sgs.size(), i + 16));
@@ -165,14 +165,15 @@ int evalRecon(const std::vector<std::string>& argv) {
             std::vector<OrientedBox> seats;
             for (const auto& ob : b.boxes[size_t(s)])
               if (ob.seat) seats.push_back(ob);
-            float best = 1e9f, low = 1e9f;
+            float best = 1e9f, low = 1e9f, top = -1e9f;
             for (int q : glute) {
               best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
               low = std::min(low, ws.vertices(q, 1));
             }
+            for (const auto& ob : seats) top = std::max(top, ob.center.y() + ob.half.y());
             if (best <= 0.05f) sitHits[size_t(s)]++;
             seatDist.push_back(best);
-            gluteAboveSupport.push_back(low - b.support.ptr()[s]);
+            if (!seats.empty()) gluteAboveSeat.push_back(low - top);
           }
         }
       }
@@ -195,12 +196,12 @@ int evalRecon(const std::vector<std::string>& argv) {
     J["cvae"][v] = {{"subgoals", sgs.size()}, {"samples", K}, {"penetration_pct", penPct}, {"apd_m", apdM},
                     {"seated_subgoals", seated / K}, {"sit_rate", sitRate},
                     {"seated_gluteus_seat_distance_median_m", median(seatDist)},
-                    {"seated_gluteus_above_support_median_m", median(gluteAboveSupport)}};
+                    {"seated_gluteus_above_seat_top_median_m", median(gluteAboveSeat)}};
     char line[256];
     std::snprintf(line, sizeof line, "| %s | %.2f | %.3f | %ld | %.2f |\n", v.c_str(), penPct, apdM, seated / K, sitRate);
     md += line;
-    std::fprintf(stderr, "eval recon: cvae %-6s penetration %.2f %%  APD %.3f m  sit %.2f (%ld seated; gluteus-seat median %.3f m, lowest gluteus %.3f m above the support)\n",
-                 v.c_str(), penPct, apdM, sitRate, seated / K, median(seatDist), median(gluteAboveSupport));
+    std::fprintf(stderr, "eval recon: cvae %-6s penetration %.2f %%  APD %.3f m  sit %.2f (%ld seated; gluteus-seat median %.3f m, lowest gluteus %.3f m above the seat top)\n",
+                 v.c_str(), penPct, apdM, sitRate, seated / K, median(seatDist), median(gluteAboveSeat));
   }
   fs::create_directories(out);
   writeFileAtomic(out + "/recon_" + splitS + ".md", md);

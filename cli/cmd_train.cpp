@@ -62,8 +62,9 @@ int trainPosePrior(const std::vector<std::string>& argv) {
         "  images. Writes FILE (default models/pose_prior.safetensors, float16) with checkpoints every\n"
         "  10 epochs, and LOG/pose_prior.csv + pose_prior.svg (default out/train).\n"
         "  --augment-deg D: every epoch each joint rotation of each training pose is turned by a fresh\n"
-        "  random rotation (axis-angle components ~ N(0, D deg), default 4) — input and target alike —\n"
-        "  so the prior also covers poses near, not only at, the training poses.\n");
+        "  random rotation (axis-angle components ~ N(0, D deg), default 0 = off, as the committed weights)\n"
+        "  — input and target alike — so the prior also covers poses near the training poses\n"
+        "  (models/README.md: 4 deg, KL 3e-3 gives 5.2 deg on the test subjects instead of 6.2).\n");
     return 0;
   }
   Args a(argv, {}, {"data", "epochs", "batch", "lr", "kl", "augment-deg", "seed", "out", "log"}, "train pose-prior");
@@ -71,8 +72,8 @@ int trainPosePrior(const std::vector<std::string>& argv) {
   const int epochs = a.integer("epochs", 150, 1, 100000);
   const int batch = a.integer("batch", 256, 1, 65536);
   const float lr = float(a.number("lr", 1e-3, 1e-7, 1.0));
-  const float klWeight = float(a.number("kl", 3e-3, 0.0, 10.0));  // models/README.md: with --augment-deg 4, 5.2 deg on the test subjects
-  const float augmentRad = float(a.number("augment-deg", 4.0, 0.0, 45.0) * M_PI / 180.0);
+  const float klWeight = float(a.number("kl", 1e-3, 0.0, 10.0));
+  const float augmentRad = float(a.number("augment-deg", 0.0, 0.0, 45.0) * M_PI / 180.0);
   const int seed = a.integer("seed", 1, 0, 1 << 30);
   const std::string out = a.get("out", modelsDefault() + "/pose_prior.safetensors");
   const std::string logDir = a.get("log", "out/train");

@@ -120,7 +120,7 @@ BOOST_AUTO_TEST_CASE(body_half_inside_a_box_is_pushed_out) {
                                   << r.seconds << " s)");
   BOOST_TEST(calls == 70);
   BOOST_TEST(r.history.size() == 70u);
-  BOOST_TEST(r.before.penetratingFraction > 0.15);  // the set-up really cuts the body (0.195 with the committed prior)
+  BOOST_TEST(r.before.penetratingFraction > 0.2);
   BOOST_TEST(r.after.collision < 0.3 * r.before.collision);
   BOOST_TEST(r.after.penetratingFraction < 0.3 * r.before.penetratingFraction);
   BOOST_TEST(sameFrame(r.frames[0], pb.frames[0]));  // hard anchor

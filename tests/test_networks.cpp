@@ -286,50 +286,6 @@ BOOST_AUTO_TEST_CASE(ours_starts_at_linear_interpolation) {
   BOOST_TEST(dev > 0.0);
 }
 
-BOOST_AUTO_TEST_CASE(support_height_probe_and_cvae_offset) {
-  // a 0.45 m seat block and a 2 cm floor slab (top at 0): the probe finds the seat top over the
-  // seat, the floor (0) beside it, and the probe top inside something taller than 0.8 m
-  OrientedBox seat, floor, wall;
-  seat.center = Vec3(1, 0.225f, 0), seat.half = Vec3(0.25f, 0.225f, 0.25f), seat.headingDeg = 30;
-  floor.center = Vec3(0, -0.01f, 0), floor.half = Vec3(5, 0.01f, 5);
-  wall.center = Vec3(-2, 1.2f, 0), wall.half = Vec3(0.05f, 1.2f, 2);
-  const std::vector<OrientedBox> boxes = {seat, floor, wall};
-  auto sdf = [&](const Vec3& q) { return boxUnionSdf(boxes, q); };
-  BOOST_TEST(supportHeight(sdf, 1.f, 0.f, 0.f) == 0.45f, boost::test_tools::tolerance(3e-4f));
-  BOOST_TEST(supportHeight(sdf, 1.2f, 0.1f, 0.f) == 0.45f, boost::test_tools::tolerance(3e-4f));  // inside the turned footprint
-  BOOST_TEST(supportHeight(sdf, 0.f, 0.f, 0.f) == 0.f);
-  BOOST_TEST(supportHeight(sdf, -2.f, 0.f, 0.f) == kSupportProbeTop);
-  // a raised floor: heights are measured from floorY
-  BOOST_TEST(supportHeight([&](const Vec3& q) { return sdf(q - Vec3(0, 0.3f, 0)); }, 1.f, 0.f, 0.3f) == 0.45f,
-             boost::test_tools::tolerance(3e-4f));
-  // ours decodes t_y = network output + support; paper ignores the support
-  for (NetVariant v : {NetVariant::Ours, NetVariant::Paper}) {
-    NetConfig c;
-    c.variant = v;
-    c.useScene = false;
-    c.channels = 16;
-    SubgoalCVAE net(c, 3);
-    SubgoalBatch b;
-    b.body = nn::Tensor::zeros(nn::Shape{2, kBodyVec});
-    b.beta = nn::Tensor::zeros(nn::Shape{2, kBetas});
-    b.cond = nn::Tensor::zeros(nn::Shape{2, kCvaeCondDim});
-    b.support = nn::Tensor::from(nn::Shape{2}, {0.f, 0.45f});
-    b.state.assign(2, BodyState::Seated);
-    b.boxes.assign(2, {});
-    b.index = {0, 1};
-    nn::Tape t;
-    nn::Var cond = net.condition(t, b);
-    nn::Tensor z = nn::Tensor::zeros(nn::Shape{2, kPoseLatent});
-    const nn::Tensor with = net.decode(t, t.constant(z), cond, b.support).value();
-    const nn::Tensor without = net.decode(t, t.constant(z), cond, nn::Tensor()).value();
-    for (int r = 0; r < 2; ++r)
-      for (int k = 0; k < kBodyVec; ++k) {
-        const float expect = without.ptr()[r * kBodyVec + k] + (v == NetVariant::Ours && k == 1 ? b.support.ptr()[r] : 0.f);
-        BOOST_TEST(with.ptr()[r * kBodyVec + k] == expect, boost::test_tools::tolerance(1e-6f));
-      }
-  }
-}
-
 BOOST_AUTO_TEST_CASE(cvae_training_with_body_and_scene_terms) {
   const TrainingData d = syntheticData(0, 8);
   const auto idx = d.subgoalIndices(Split::Train);
@@ -363,17 +319,6 @@ BOOST_AUTO_TEST_CASE(cvae_training_with_body_and_scene_terms) {
     const nn::Tensor a = sampleSubgoals(net, b, &s1), a2 = sampleSubgoals(net, b, &s2), a3 = sampleSubgoals(net, b, &s3);
     BOOST_TEST((a.data - a2.data).cwiseAbs().maxCoeff() == 0.f);
     BOOST_TEST((a.data - a3.data).cwiseAbs().maxCoeff() > 0.f);
-    // no noise = the prior's mean: N(0, I)'s 0 for paper, the learned prior network's μ for ours
-    {
-      nn::Tape tt;
-      nn::Var cond = net.condition(tt, b);
-      nn::Var pm, pl;
-      net.prior(tt, cond, pm, pl);
-      const nn::Tensor viaMean = net.decode(tt, pm, cond, b.support).value();
-      const nn::Tensor mean = sampleSubgoals(net, b, nullptr);
-      BOOST_TEST((viaMean.data - mean.data).cwiseAbs().maxCoeff() < 1e-6f);
-      BOOST_TEST((pm.value().data.cwiseAbs().maxCoeff() > 0.f) == (v == NetVariant::Ours));
-    }
   }
 }
 

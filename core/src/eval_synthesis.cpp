@@ -108,8 +108,7 @@ nn::Tensor predictRouteCvae(const RouteNet& route, const SubgoalCVAE& cvae, cons
   nn::Tensor bodies;
   {
     nn::Tape t;
-    nn::Var c = t.constant(condAll);
-    bodies = cvae.decode(t, cvae.sampleLatent(t, c, z), c, nn::Tensor()).value();  // [N, 65]
+    bodies = cvae.decode(t, t.constant(z), t.constant(condAll)).value();  // [N, 65]
   }
   nn::Tensor y(nn::Shape{B, T, kBodyVec});
   for (int row = 0; row < N; ++row) {

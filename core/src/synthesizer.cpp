@@ -235,7 +235,6 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   sb.beta.resize(nn::Shape{B, kBetas});
   sb.points.resize(nn::Shape{B, P, 3});
   sb.cond.resize(nn::Shape{B, kCvaeCondDim});
-  sb.support.resize(nn::Shape{B});
   sb.state.assign(size_t(B), BodyState::Standing);
   sb.boxes.assign(size_t(B), {});
   sb.index.assign(size_t(B), 0);
@@ -255,17 +254,10 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     {
       const int row = i;
       std::copy_n(rq.beta.data(), kBetas, sb.beta.ptr() + size_t(row) * kBetas);
-      // the support as in training (training_data.h): the chosen seat's top for the sit's end,
-      // else the probe of the scene's SDF under the pelvis
-      const float sup = sit && i == N - 1 ? sit->seatHeight - ps.sdf.floorY()
-                                          : supportHeight([&ps](const Vec3& q) { return ps.sdf.distance(q); }, f.origin.x(),
-                                                          f.origin.z(), ps.sdf.floorY());
-      sb.support.ptr()[row] = sup;
       float* dst = sb.points.ptr() + size_t(row) * P * 3;
       for (int q = 0; q < P; ++q) {
         Vec3 c = pts.row(q).transpose();
         if (cvaePaper) c = fromCanonical(c, f.origin, f.headingDeg);
-        else c.y() -= sup;  // ours: the crop with the support surface at y = 0
         dst[3 * q] = c.x(), dst[3 * q + 1] = c.y(), dst[3 * q + 2] = c.z();
       }
       // at the crop origin, facing +Z, in the state the request asks for there

@@ -110,23 +110,15 @@ CvaeLossParts cvaeLoss(nn::Tape& t, const SubgoalCVAE& net, const SubgoalBatch& 
   Var x = t.constant(b.body);
   Var cond = net.condition(t, b);
   Var mu, logvar;
-  net.encode(t, x, cond, b.support, mu, logvar);
+  net.encode(t, x, cond, mu, logvar);
   Var z = nn::reparameterize(mu, logvar, rng);
-  Var y = net.decode(t, z, cond, b.support);
-  if (net.learnedPrior()) {
-    // KL(q(z|x,c) || p(z|c)) = ½ Σ [lp − lq + (e^lq + (μq − μp)²) e^−lp − 1]
-    Var pm, pl;
-    net.prior(t, cond, pm, pl);
-    Var inner = (pl - logvar) + nn::mul(nn::exp(logvar) + nn::square(mu - pm), nn::exp(nn::scale(pl, -1.f)));
-    p.kl = nn::mean(nn::scale(nn::addScalar(nn::sum(inner, 1), -float(kPoseLatent)), 0.5f));
-  } else {
-    p.kl = nn::mean(nn::klDiagGaussian(mu, logvar));
-  }
+  Var y = net.decode(t, z, cond);
+  p.kl = nn::mean(nn::klDiagGaussian(mu, logvar));
   // L1 summed over each block's dimensions (mean over the batch), so it weighs against the KL,
   // which is summed over the 32 latent dimensions; with per-element means the KL won and the
   // posterior collapsed (μ ≈ 0, the decoder ignored its condition).
   auto l1 = [&](int off, int len) { return nn::scale(nn::l1Loss(nn::slice(y, 1, off, len), nn::slice(x, 1, off, len)), float(len)); };
-  p.rec = l1(9, kPoseLatent) + nn::scale(l1(0, 3), w.translation) + l1(3, 6) + nn::scale(l1(9 + kPoseLatent, 2 * kHandPca), 0.1f);
+  p.rec = l1(9, kPoseLatent) + nn::scale(l1(0, 3), 0.5f) + l1(3, 6) + nn::scale(l1(9 + kPoseLatent, 2 * kHandPca), 0.1f);
   p.total = nn::scale(p.kl, w.kl) + nn::scale(p.rec, w.rec);
   if (w.penetration > 0 || w.contact > 0) {
     BodyOutput out = poseBodyVectors(t, y, prior, body, t.constant(b.beta));
@@ -164,7 +156,7 @@ nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng
   Var cond = net.condition(t, b);
   nn::Tensor z = nn::Tensor::zeros(nn::Shape{b.size(), kPoseLatent});
   if (rng) rng->fillNormal(z);
-  return net.decode(t, net.sampleLatent(t, cond, z), cond, b.support).value();
+  return net.decode(t, t.constant(z), cond).value();
 }
 
 nn::Tensor sampleSubgoalsTiled(const SubgoalCVAE& net, const SubgoalBatch& b, int K, nn::Rng& rng) {
@@ -174,16 +166,9 @@ nn::Tensor sampleSubgoalsTiled(const SubgoalCVAE& net, const SubgoalBatch& b, in
   nn::Tensor tiled(nn::Shape{B * K, C});
   for (int i = 0; i < B; ++i)
     for (int k = 0; k < K; ++k) tiled.data.row(i * K + k) = c.data.row(i);
-  nn::Tensor support;
-  if (b.support.shape.rank > 0) {
-    support.resize(nn::Shape{B * K});
-    for (int i = 0; i < B; ++i)
-      for (int k = 0; k < K; ++k) support.ptr()[i * K + k] = b.support.ptr()[i];
-  }
   nn::Tensor z(nn::Shape{B * K, kPoseLatent});
   rng.fillNormal(z);
-  Var ct = t.constant(tiled);
-  return net.decode(t, net.sampleLatent(t, ct, z), ct, support).value();
+  return net.decode(t, t.constant(z), t.constant(tiled)).value();
 }
 
 void accumulateRecon(const BodyModel& model, const PosePrior& prior, const SegmentBatch& b, const nn::Tensor& pred,

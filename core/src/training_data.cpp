@@ -234,7 +234,6 @@ void makeSubgoalBatch(const TrainingData& d, const std::vector<int>& idx, const 
   batch.beta.resize(nn::Shape{B, kBetas});
   batch.points.resize(nn::Shape{B, P, 3});
   batch.cond.resize(nn::Shape{B, kCvaeCondDim});
-  batch.support.resize(nn::Shape{B});
   batch.state.resize(size_t(B));
   batch.boxes.resize(size_t(B));
   BodyWorkspace ws = makeWorkspace(model);
@@ -247,30 +246,14 @@ void makeSubgoalBatch(const TrainingData& d, const std::vector<int>& idx, const 
     std::copy_n(s.beta.data(), kBetas, batch.beta.ptr() + size_t(i) * kBetas);
     const Vec3 pelvis = rest + b.segment<3>(0);
     const float h = headingOf<float>(rot6dToMatrix<float>(b.data() + 3));
+    cvaeCondition(batch.cond.ptr() + size_t(i) * kCvaeCondDim, pelvis.x(), pelvis.z(), h, s.state);
     batch.state[size_t(i)] = s.state;
     const auto& world = d.recipeBoxes.at(size_t(s.recipes[size_t(k)]));
-    auto& boxes = batch.boxes[size_t(i)];
-    boxes.clear();
-    for (const OrientedBox& ob : world) boxes.push_back(o.world ? ob : boxToCanonical(ob, s.frame.origin, s.frame.headingDeg));
-    // both frames have the floor at y = 0 (recipes stand on the mocap floor)
-    float sup = -1.f;
-    if (s.state == BodyState::Seated) {  // the top of the seat block nearest the pelvis floor point
-      float bestD = 1e30f;
-      for (const OrientedBox& ob : boxes) {
-        if (!ob.seat) continue;
-        const Vec3 l = rotationY<float>(-ob.headingDeg * kRadPerDeg) * (pelvis - ob.center);
-        const float dx = std::max(0.f, std::abs(l.x()) - ob.half.x()), dz = std::max(0.f, std::abs(l.z()) - ob.half.z());
-        if (dx * dx + dz * dz < bestD) bestD = dx * dx + dz * dz, sup = ob.center.y() + ob.half.y();
-      }
-    }
-    if (sup < 0) sup = supportHeight([&boxes](const Vec3& q) { return boxUnionSdf(boxes, q); }, pelvis.x(), pelvis.z(), 0.f);
-    batch.support.ptr()[i] = sup;
-    cvaeCondition(batch.cond.ptr() + size_t(i) * kCvaeCondDim, pelvis.x(), pelvis.z(), h, s.state);
-    float* pts = batch.points.ptr() + size_t(i) * P * 3;
+    batch.boxes[size_t(i)].clear();
+    for (const OrientedBox& ob : world)
+      batch.boxes[size_t(i)].push_back(o.world ? ob : boxToCanonical(ob, s.frame.origin, s.frame.headingDeg));
     fillPoints(d.subgoalPoints.data() + s.pointOffset[size_t(k)], d.points, P, rng, s.frame.origin, s.frame.headingDeg,
-               o.world, pts);
-    if (!o.world)  // ours sees the crop with the support surface at y = 0, as its body
-      for (int q = 0; q < P; ++q) pts[3 * q + 1] -= sup;
+               o.world, batch.points.ptr() + size_t(i) * P * 3);
   }
 }
 

@@ -9,10 +9,9 @@
 //          (the linear interpolation of the frame, its time, for PoseNet the route) plus a
 //          conditioning vector (start, end, scene feature) → residual dilated 1-D convolutions
 //          over the 60 frames → a per-frame residual added to the linear interpolation. The CVAE
-//          is conditioned on the scene crop, β, the floor position and heading of the body
-//          (x, z, sin h, cos h) and the intended body state, works in the frame of the surface
-//          that carries the body (training_data.h: support), and has a learned conditional prior
-//          p(z | condition); pelvis height above that surface, tilt and pose are generated.
+//          is conditioned on the scene crop, β and only the floor position and heading of the
+//          body (x, z, sin h, cos h) — height, tilt and pose are generated, so a sub-goal on a
+//          seat can be decoded sitting without being told so.
 //
 // Body vectors are 65 = t 3 + 6D r 6 + p 32 (PosePrior latent) + h 24 (design §9). Segment
 // outputs are the 60 in-between frames. Route = (t, r) per frame [B, 60, 9]; pose = (p, h)
@@ -136,19 +135,10 @@ class SubgoalCVAE {
   SubgoalCVAE(const NetConfig& c, uint64_t seed);
   /// Condition vector [B, 512] of a batch.
   nn::Var condition(nn::Tape& t, const SubgoalBatch& b) const;
-  /// body [B, 65] + condition → (μ, log σ²) [B, 32] each. `support` [B] (SubgoalBatch::support):
-  /// ours sees the body's t_y relative to it; ignored by paper; a default-constructed (rank-0) tensor adds nothing.
-  void encode(nn::Tape& t, nn::Var body, nn::Var cond, const nn::Tensor& support, nn::Var& mu, nn::Var& logvar) const;
-  /// z [B, 32] + condition → body [B, 65]; ours adds support[b] to t_y (the network emits the
-  /// pelvis height above the support surface, training_data.h).
-  nn::Var decode(nn::Tape& t, nn::Var z, nn::Var cond, const nn::Tensor& support) const;
-  /// The prior of z given the condition: ours learns it (Sohn et al. 2015's prior network:
-  /// condition → (μ, log σ²) [B, 32]) so that the state asked for — seated, say — moves the
-  /// samples, not only the decoder's input; paper uses N(0, I) (both outputs zeros).
-  void prior(nn::Tape& t, nn::Var cond, nn::Var& mu, nn::Var& logvar) const;
-  /// z = μ_prior + σ_prior ⊙ eps for noise eps [B, 32] (eps itself for paper; eps = 0 → the prior mean).
-  nn::Var sampleLatent(nn::Tape& t, nn::Var cond, const nn::Tensor& eps) const;
-  bool learnedPrior() const { return cfg_.variant == NetVariant::Ours; }
+  /// body [B, 65] + condition → (μ, log σ²) [B, 32] each.
+  void encode(nn::Tape& t, nn::Var body, nn::Var cond, nn::Var& mu, nn::Var& logvar) const;
+  /// z [B, 32] + condition → body [B, 65].
+  nn::Var decode(nn::Tape& t, nn::Var z, nn::Var cond) const;
   const NetConfig& config() const { return cfg_; }
   nn::ParamStore& params() { return ps_; }
   const nn::ParamStore& params() const { return ps_; }
@@ -156,7 +146,7 @@ class SubgoalCVAE {
   NetConfig cfg_;
   nn::ParamStore ps_;
   nn::PointNetEncoder pointnet_;
-  nn::Linear condFc_, encIn_, encMu_, encLogvar_, decIn_, decOut_, priorMu_, priorLogvar_;
+  nn::Linear condFc_, encIn_, encMu_, encLogvar_, decIn_, decOut_;
   nn::ResBlock enc1_, enc2_, dec1_, dec2_;
 };
 

@@ -43,15 +43,12 @@ nn::Var baseLoss(nn::Tape& t, const BaseNet& net, const SegmentBatch& b);
 
 struct CvaeLossWeights {
   float kl = 0.1f;            ///< design §9 (annealed by the caller)
-  float rec = 0.1f;           ///< on (L1 p + λ_t L1 t + L1 r + 0.1 L1 h), each L1 summed over its block
-  /// λ_t: summed over its 3 entries against p's 32, t (pelvis height above all) weighed so little
-  /// at 0.5 that not even the training subjects' seated bodies were fitted (pelvis 0.3 m too high)
+  float rec = 0.1f;           ///< on (L1 p + 0.5 L1 t + L1 r + 0.1 L1 h), each L1 summed over its block
   float penetration = 0.01f;  ///< Σ over body vertices of max(0, −SDF) (m), per body
   /// mean over the active contact vertices of ρ(max(0, SDF)), ρ(d) = d² / (d² + 0.05²). The
   /// reference sums over vertices with weight 0.01; a mean keeps the term in [0, 1] whatever the
   /// vertex count, so its weight is 0.1 here.
   float contact = 0.1f;
-  float translation = 10.f;
 };
 struct CvaeLossParts {
   nn::Var total, kl, rec, penetration, contact;
@@ -75,8 +72,7 @@ BodyOutput poseBodyVectors(nn::Tape& t, nn::Var body, const PosePrior& prior, co
 nn::Tensor predictSegments(const RouteNet& route, const PoseNet& pose, const SegmentBatch& b);
 nn::Tensor predictSegmentsBase(const BaseNet& base, const SegmentBatch& b);
 /// Linear interpolation baseline: b.interp.
-/// Sub-goal bodies: z from the CVAE's prior (SubgoalCVAE::sampleLatent) with noise from rng (or its mean
-/// when rng is null) → [B, 65].
+/// Sub-goal bodies: z ~ N(0, I) from rng (or z = 0 when rng is null) → [B, 65].
 nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng* rng);
 /// K samples per row of b with the condition (PointNet and all) computed once per row:
 /// → [B·K, 65], row i·K + k is sample k of row i. z drawn from rng in that order.

@@ -95,46 +95,14 @@ void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const 
 /// (standing, seated, floor, lying). The state is what the request asks for at that sub-goal (the
 /// end of a sit is seated): with seated sub-goals ~4 % of the data, a CVAE that had to infer it
 /// from the scene points alone never sat (0 of 50 held-out seated sub-goals).
-///
-/// SubgoalBatch::support is the height of what carries the body: for a seated body the top of the
-/// seat it sits on (the request's seat; in training the recipe's seat block nearest the pelvis
-/// floor point — a stepstool's top need not reach under the pelvis joint), otherwise
-/// supportHeight under the pelvis floor point. Ours works in that surface's frame: the support is
-/// added to the decoded pelvis height (SubgoalCVAE::decode) and subtracted from the crop points'
-/// y, so a seat top is at y = 0 whatever its height (the training sits have two seat heights; the
-/// held-out one is 15 cm higher).
 constexpr int kCvaeCondDim = 8;
 void cvaeCondition(float* out, float x, float z, float headingRad, BodyState state);
-
-/// Height above floorY of the highest surface under (x, z) below floorY + kSupportProbeTop: the
-/// first level, scanning down in 1 cm steps, where sdf(p) ≤ 0, refined by bisection to < 0.2 mm;
-/// 0 when only the floor (or nothing) is there. `sdf` is any callable Vec3 → float (negative
-/// inside): the box union of a training recipe, or a prepared scene's SceneSDF, so training and
-/// synthesis measure the same quantity. 0.8 m: above seats (0.3–0.55 m) and beds, below a
-/// standing pelvis; a pelvis floor point is never over a table top.
-constexpr float kSupportProbeTop = 0.8f;
-template <class Sdf> float supportHeight(const Sdf& sdf, float x, float z, float floorY) {
-  constexpr float kStep = 0.01f;
-  float above = floorY + kSupportProbeTop;
-  if (!(sdf(Vec3(x, above, z)) > 0.f)) return kSupportProbeTop;  // inside something tall: the probe top
-  for (float y = above - kStep; y > floorY + 0.5f * kStep; above = y, y -= kStep) {
-    if (sdf(Vec3(x, y, z)) > 0.f) continue;
-    float lo = y, hi = above;  // sdf(lo) <= 0 < sdf(hi)
-    for (int it = 0; it < 6; ++it) {
-      const float m = 0.5f * (lo + hi);
-      (sdf(Vec3(x, m, z)) > 0.f ? hi : lo) = m;
-    }
-    return 0.5f * (lo + hi) - floorY;
-  }
-  return 0.f;
-}
 
 /// A batch of sub-goals: body [B, 65], beta [B, 10], points [B, P', 3], cond [B, 8] (cvaeCondition
 /// with the sample's own state), state per sample, boxes per sample (crop
 /// frame; or world when o.world).
 struct SubgoalBatch {
   nn::Tensor body, beta, points, cond;
-  nn::Tensor support;  ///< [B] supportHeight under each pelvis floor point (crop frame; ours only)
   std::vector<BodyState> state;
   std::vector<std::vector<OrientedBox>> boxes;
   std::vector<int> index;
