@@ -25,7 +25,7 @@ struct SegmentJointTerm {
   std::shared_ptr<BodyOpContext> ctx;
   float weight = 0;
 };
-/// Context for the joint term: no vertices, the 55 joints.
+/// Context for the joint term: the 55 joints (plus vertex 0: the op needs a non-empty subset).
 std::shared_ptr<BodyOpContext> segmentJointContext(const BodyModel& model);
 /// Mean joint distance (m, 22 body joints) of bodies [B, 60, 65] (any frame, with b.beta) to b.target.
 nn::Var segmentJointError(nn::Tape& t, nn::Var bodies, const SegmentBatch& b, const PosePrior& prior,
