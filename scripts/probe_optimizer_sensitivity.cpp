@@ -4,7 +4,7 @@
 // the optimizer's phase profile. Not part of the build; from the repo root after the native build:
 //   g++ -O2 -march=x86-64-v3 -std=c++17 -I core/include -I/usr/include/eigen3 \
 //       scripts/probe_optimizer_sensitivity.cpp build/liblongmotion_core.a -lpthread -o /tmp/probe
-//   /tmp/probe REPS [EPS]        (env: MODELS (weights folder, default models) NOCOL NOCONT NOFOOT NOINPUT NOPRIOR HANDS IT1 IT2 LR SAMPLE PART REFRESH HIST PROF)
+//   /tmp/probe REPS [EPS]        (env: MODELS (weights folder, default models) NOCOL NOCONT NOFOOT NOINPUT NOPRIOR HANDS IT1 IT2 LR SAMPLE PART REFRESH PIVOTONCE HIST PROF)
 #include "longmotion/synthesizer.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/room_generator.h"
@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   if (getenv("SAMPLE")) opt.sampleVertices = atoi(getenv("SAMPLE"));
   if (getenv("PART")) opt.partVertices = atoi(getenv("PART"));
   if (getenv("REFRESH")) opt.contactRefresh = atoi(getenv("REFRESH"));
+  if (getenv("PIVOTONCE")) opt.pivotLabelsOnce = atoi(getenv("PIVOTONCE")) != 0;
   auto t0 = std::chrono::steady_clock::now();
   std::clock_t c0 = std::clock();
   MotionOptimizerResult A = optimizeMotion(mp, opt);

@@ -178,6 +178,28 @@ BOOST_AUTO_TEST_CASE(sliding_stance_foot_gets_planted) {
   BOOST_TEST(r.after.foot < 0.3 * r.before.foot);
 }
 
+BOOST_AUTO_TEST_CASE(pivot_labels_once_keeps_the_input_labels) {
+  // The sliding case above, in two stages: with pivotLabelsOnce the last stage's labels are the
+  // input's (a 0-iteration run labels the input itself), and the stance foot is still planted.
+  const int F = 31;
+  std::vector<BodyParams> bodies(F, standing());
+  for (int f = 0; f < F; ++f) {
+    const float th = 0.45f * std::sin(2.f * float(M_PI) * f / 30.f);
+    matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(-th, 0, 0)), bodies[f].pose.data() + 6 * (2 - 1));
+    bodies[f].t = Vec3(0.01f * f, 0, 0);
+  }
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  MotionOptimizerOptions zero;
+  zero.stages = {{0, 0.02f, 0.f, 0.f, 0.5f, 1.f}};
+  const std::vector<int> inputLabels = optimizeMotion(pb, zero).pivot;
+  MotionOptimizerOptions once;
+  once.pivotLabelsOnce = true;
+  once.stages = {{20, 0.02f, 0.f, 0.f, 0.5f, 1.f}, {20, 0.02f, 0.f, 0.f, 0.5f, 1.f}};
+  MotionOptimizerResult r = optimizeMotion(pb, once);
+  BOOST_TEST(r.pivot == inputLabels, boost::test_tools::per_element());
+  BOOST_TEST(r.after.foot < 0.3 * r.before.foot);
+}
+
 BOOST_AUTO_TEST_CASE(floating_body_comes_down_to_contact) {
   Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}});  // floor top at y = 0
   SceneSDF sdf = buildSdf(s);

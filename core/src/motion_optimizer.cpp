@@ -147,15 +147,22 @@ class Engine {
     prof.bodyPoints = P_;
   }
 
-  /// Pivot runs and their targets from the current X_ (call after forward()).
+  /// Pivot runs and their targets from the current X_ (call after forward()). With
+  /// pivotLabelsOnce, the labels of the first call are kept and only the runs' targets are
+  /// re-averaged from the current X_.
   void findPivots() {
+    const bool keepLabels = opt_.pivotLabelsOnce && labelsFixed_;
     runs_.clear();
-    pivot_.assign(F_, -1);
+    if (!keepLabels) pivot_.assign(F_, -1);
     if (F_ < 3) return;
     const float* X = X_.value().ptr();
     auto ankle = [&](int f, int foot) {
       return Eigen::Map<const Vec3>(X + (std::size_t(f) * P_ + V_ + (foot ? kRightAnkle : kLeftAnkle)) * 3);
     };
+    if (keepLabels) {
+      buildRuns(pivot_, ankle);
+      return;
+    }
     std::vector<int> lab(F_, -1);
     const float k = opt_.pivotRatio;
     for (int i = 1; i + 1 < F_; ++i) {
@@ -180,6 +187,12 @@ class Engine {
     lab[0] = lab[1];
     lab[F_ - 1] = lab[F_ - 2];
     pivot_ = lab;
+    labelsFixed_ = true;
+    buildRuns(lab, ankle);
+  }
+
+  /// Runs of equal labels and each run's target (mean sole position over the run, current X_).
+  template <class Ankle> void buildRuns(const std::vector<int>& lab, const Ankle& ankle) {
     for (int b = 0; b < F_;) {
       int e = b + 1;
       while (e < F_ && lab[e] == lab[b]) ++e;
@@ -420,6 +433,8 @@ class Engine {
   }
 
   const std::vector<int>& pivot() const { return pivot_; }
+  /// The next findPivots labels from the current motion even with pivotLabelsOnce.
+  void relabelPivots() { labelsFixed_ = false; }
   nn::Tensor& paramValue(int k) { return params()[k]->value; }
 
  private:
@@ -504,6 +519,7 @@ class Engine {
   Tensor inputX_, dX_;
   std::vector<Run> runs_;
   std::vector<int> pivot_;
+  bool labelsFixed_ = false;  // findPivots has labelled the frames
   std::vector<Vec3> nearest_;  // per frame × body point: nearest contact sample of the last query
   std::vector<int> nearestSample_;  // its sample index (the next query's hint)
   bool nearestValid_ = false;
@@ -554,6 +570,7 @@ MotionOptimizerResult optimizeMotion(const MotionProblem& problem, const MotionO
     if (!res.history.empty() && int(s) == int(options.stages.size()) - 1) res.pivot = eng.pivot();
   }
   res.frames = eng.current();
+  eng.relabelPivots();
   res.after = eng.evaluate(options.stages.back(), false, true);  // pivots of the result itself
   res.after.stage = int(options.stages.size()) - 1;
   res.after.iteration = options.stages.back().iterations;

@@ -47,6 +47,7 @@ float headingOfStep(const FloorXZ& a, const FloorXZ& b) {
 MotionOptimizerOptions synthesisOptimizerDefaults() {
   MotionOptimizerOptions o;
   o.stages = {{20, 0.01f, 1.f, 2.f, 5.f, 0.f}, {50, 0.01f, 0.5f, 1.f, 5.f, 3.f}};
+  o.pivotLabelsOnce = true;  // stage 1 has no foot term: labels from the networks' motion, not its rounding
   return o;
 }
 

@@ -106,9 +106,10 @@ test('full default synthesis in a generated room, compared with the native CLI',
   assert.ok(anchored < 1e-4, `sub-goal bodies: max joint difference wasm vs native ${anchored} m`);
   const whole = jointDiff(nat, res, range(F));
   t.diagnostic(`optimized motion: max joint difference wasm vs native ${whole.toFixed(4)} m (sub-goal bodies ${anchored.toExponential(2)} m)`);
-  // measured 6.3 mm with an SSE2 native build, 27 mm with x86-64-v3 (FMA) native; 71 mm before the
-  // optimizer's energies were made continuous
-  assert.ok(whole < 0.05, `optimized motion: max joint difference wasm vs native ${whole} m (a chaotic optimizer again?)`);
+  // measured 1.9 mm against the x86-64-v3 (FMA) native build since the pivot foot is labelled once,
+  // from the networks' motion (27 mm when stage 2 relabelled it from stage 1's result, where a few
+  // frames sit at the threshold); 71 mm before the optimizer's energies were made continuous
+  assert.ok(whole < 0.01, `optimized motion: max joint difference wasm vs native ${whole} m (a chaotic optimizer again?)`);
   for (const k of ['segments', 'seconds', 'route_length_m', 'goal_err_m'])
     assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 1e-3, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
   for (const k of ['non_collision', 'contact'])

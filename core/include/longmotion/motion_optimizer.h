@@ -15,7 +15,8 @@
 //            within an iteration). The sample itself would pull soles onto the 2 cm sample grid.
 //   E_smooth mean over consecutive frame pairs of mean_v |x_{i+1,v} − x_{i,v}|² over the sample
 //            vertices, plus the same over each foot sole's vertices (the reference's motion loss).
-//   E_foot   pivot runs, found at the start of each stage from the ankles (joints 7, 8): at frame i
+//   E_foot   pivot runs, found at the start of each stage (or, with pivotLabelsOnce — the
+//            synthesis default — labelled once from the input and only re-averaged) from the ankles (joints 7, 8): at frame i
 //            (1..F−2) the left foot is the pivot when the right ankle's squared step i→i+1 AND its
 //            squared step i−1→i+1 both exceed pivotRatio × the left's (and vice versa); undecided
 //            frames take the neighbouring labels (split at the middle between two different ones),
@@ -100,6 +101,11 @@ struct MotionOptimizerOptions {
   float anchor = 1.f;          ///< λ_anchor (soft anchors only)
   float contactSigma = 1.f;    ///< σ of ρ (m); the reference's 1
   float pivotRatio = 1.6f;     ///< pivot test on squared ankle steps
+  /// Decide which foot pivots in each frame once, from the input motion, and only re-average the
+  /// runs' targets at each stage start (false: relabel from the current motion at every stage
+  /// start, as the reference). Relabelling is a threshold test on the motion after stage 1: a
+  /// 1e-4 m change of the input flips frames near the ratio and moves the result by cm.
+  bool pivotLabelsOnce = false;
   float footLift = 0.05f;      ///< weight of the swing-ankle height part of E_foot
   int sampleVertices = 1000;   ///< ≈ count of the strided vertex sample (collision, smoothness, soft anchors); ≥ 1
   int partVertices = 24;       ///< ≤ vertices per contact part (strided); 0 = all
