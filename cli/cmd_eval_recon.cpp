@@ -165,15 +165,17 @@ int evalRecon(const std::vector<std::string>& argv) {
             std::vector<OrientedBox> seats;
             for (const auto& ob : b.boxes[size_t(s)])
               if (ob.seat) seats.push_back(ob);
-            float best = 1e9f, low = 1e9f, top = -1e9f;
+            float best = 1e9f, low = 1e9f;
             for (int q : glute) {
               best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
               low = std::min(low, ws.vertices(q, 1));
             }
-            for (const auto& ob : seats) top = std::max(top, ob.center.y() + ob.half.y());
             if (best <= 0.05f) sitHits[size_t(s)]++;
             seatDist.push_back(best);
-            if (!seats.empty()) gluteAboveSeat.push_back(low - top);
+            // the seat under the sub-goal: nearest the condition's pelvis floor point (cond x, z)
+            const float* cd = b.cond.ptr() + size_t(s) * kCvaeCondDim;
+            const float top = nearestSeatTop(b.boxes[size_t(s)], cd[0], cd[1]);
+            if (std::isfinite(top)) gluteAboveSeat.push_back(low - top);
           }
         }
       }

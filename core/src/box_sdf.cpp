@@ -94,6 +94,17 @@ float boxSdf(const OrientedBox& b, const Vec3& p, Vec3* gradient) {
   return d[axis];
 }
 
+float nearestSeatTop(const std::vector<OrientedBox>& boxes, float x, float z) {
+  float best = std::numeric_limits<float>::infinity(), top = std::numeric_limits<float>::quiet_NaN();
+  for (const OrientedBox& b : boxes) {
+    if (!b.seat) continue;
+    const Vec3 l = rotationY<float>(-b.headingDeg * kRadPerDeg) * (Vec3(x, b.center.y(), z) - b.center);
+    const float dx = std::max(0.f, std::abs(l.x()) - b.half.x()), dz = std::max(0.f, std::abs(l.z()) - b.half.z());
+    if (dx * dx + dz * dz < best) best = dx * dx + dz * dz, top = b.center.y() + b.half.y();
+  }
+  return top;
+}
+
 float boxUnionSdf(const std::vector<OrientedBox>& boxes, const Vec3& p, Vec3* gradient, int* which) {
   float best = std::numeric_limits<float>::infinity();
   int arg = -1;

@@ -34,6 +34,10 @@ float boxSdf(const OrientedBox& b, const Vec3& p, Vec3* gradient = nullptr);
 /// Union: min over boxes (+inf and zero gradient for an empty list). `which` receives the argmin.
 float boxUnionSdf(const std::vector<OrientedBox>& boxes, const Vec3& p, Vec3* gradient = nullptr, int* which = nullptr);
 
+/// Top (centre.y + half.y) of the seat box (OrientedBox::seat) whose footprint is horizontally
+/// nearest (x, z) — a recipe can hold several seats and distractors; NaN when it has none.
+float nearestSeatTop(const std::vector<OrientedBox>& boxes, float x, float z);
+
 /// Tape op: points [B, N, 3] → SDF [B, N] of the union boxes[b] for batch row b (boxes.size() == B).
 /// Gradient d sdf / d point from boxUnionSdf.
 nn::Var boxSdfOp(nn::Tape& t, nn::Var points, const std::vector<std::vector<OrientedBox>>& boxes);
