@@ -1,6 +1,7 @@
 // Differentiable body and scene ops (see body_ops.h).
 #include "longmotion/body_ops.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
@@ -30,6 +31,21 @@ BodyOpContext::BodyOpContext(const BodyModel& model, BodyOpConfig config)
   ws = makeWorkspace(model);
   rest.resize(static_cast<int>(subset_.size()), 3);
   dPosed.resize(static_cast<int>(subset_.size()), 3);
+  inflBegin.assign(kJoints + 1, 0);
+  for (int v : subset_)
+    for (int k = 0; k < kMaxInfluences; ++k)
+      if (model.skinWeights(v, k) != 0.0f) ++inflBegin[model.skinJoints(v, k) + 1];
+  for (int j = 0; j < kJoints; ++j) inflBegin[j + 1] += inflBegin[j];
+  inflVertex.resize(inflBegin[kJoints]);
+  inflWeight.resize(inflBegin[kJoints]);
+  std::vector<int> fill(inflBegin.begin(), inflBegin.end() - 1);
+  for (int i = 0; i < int(subset_.size()); ++i)
+    for (int k = 0; k < kMaxInfluences; ++k) {
+      const float w = model.skinWeights(subset_[i], k);
+      if (w == 0.0f) continue;
+      const int e = fill[model.skinJoints(subset_[i], k)]++;
+      inflVertex[e] = i, inflWeight[e] = w;
+    }
 }
 
 namespace {
@@ -50,8 +66,24 @@ class BodyPointsOp : public nn::CustomOp {
     const int B = in[0]->shape.rows();
     const int Vs = c.vertexCount();
     out.resize(Shape{B, c.pointCount(), 3});
+    // Save each row's kinematics for backward when the rest vertices are the same for all rows
+    // (no pose correctives, one β): backward then skips recomputing them.
+    saved_ = !c.model().hasCorrectives() && (!hasBeta_ || in[4]->shape.rows() == 1);
+    stamp_ = ++c.nextStamp;
+    if (saved_) {
+      c.rowGlobalR.resize(std::size_t(B) * kJoints);
+      c.rowLocalR.resize(std::size_t(B) * kJoints);
+      c.rowHandAxisAngle.resize(std::size_t(B) * 2 * kHandJoints);
+      c.rowStamp = stamp_;
+    }
     for (int b = 0; b < B; ++b) {
-      rowForward(in, b);
+      rowForward(in, b, !saved_ || b == 0);
+      if (saved_) {
+        std::copy(c.ws.globalR.begin(), c.ws.globalR.end(), c.rowGlobalR.begin() + std::size_t(b) * kJoints);
+        std::copy(c.ws.localR.begin(), c.ws.localR.end(), c.rowLocalR.begin() + std::size_t(b) * kJoints);
+        std::copy(c.ws.handAxisAngle.begin(), c.ws.handAxisAngle.end(),
+                  c.rowHandAxisAngle.begin() + std::size_t(b) * 2 * kHandJoints);
+      }
       const Vec3& t = c.params.t;
       float* o = out.ptr() + std::size_t(b) * c.pointCount() * 3;
       const int* jj = c.model().skinJoints.data();
@@ -89,34 +121,61 @@ class BodyPointsOp : public nn::CustomOp {
     const int B = in[0]->shape.rows();
     const int Vs = c.vertexCount();
     const bool correctives = model.hasCorrectives();
+    // the forward's saved kinematics, unless another forward on this context has run since
+    const bool saved = saved_ && c.rowStamp == stamp_;
+    if (saved) {  // ws may hold another β's shape: restore this op's J(β) and rest subset
+      rowForward(in, 0, true);
+    }
     const int* jj = model.skinJoints.data();
     const float* ww = model.skinWeights.data();
     for (int b = 0; b < B; ++b) {
-      rowForward(in, b);  // recompute the kinematics of this row (cheaper than storing B copies)
+      if (!saved) rowForward(in, b, true);  // recompute the kinematics of this row
+      const Mat3* globalR = saved ? &c.rowGlobalR[std::size_t(b) * kJoints] : ws.globalR.data();
+      const Mat3* localR = saved ? &c.rowLocalR[std::size_t(b) * kJoints] : ws.localR.data();
+      const Vec3* handAA = saved ? &c.rowHandAxisAngle[std::size_t(b) * 2 * kHandJoints] : ws.handAxisAngle.data();
       const float* g = dOut.ptr() + std::size_t(b) * c.pointCount() * 3;
-      for (int k = 0; k < kJoints; ++k) dA_[k].setZero();
       Vec3 dt = Vec3::Zero();
-      // skinning, reversed (same algebra as bodyBackward's sparse path, on the subset only)
-      for (int i = 0; i < Vs; ++i) {
-        const int v = c.subset()[i];
-        const Vec3 gv(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
-        dt += gv;
-        const float p0 = c.rest(i, 0), p1 = c.rest(i, 1), p2 = c.rest(i, 2);
-        const Eigen::Vector4f g4(gv[0], gv[1], gv[2], 0.0f);
-        Mat3 MR = Mat3::Zero();
-        for (int k = 0; k < kMaxInfluences; ++k) {
-          const float w = ww[4 * v + k];
-          if (w == 0.0f) continue;
-          const int j = jj[4 * v + k];
-          const Eigen::Vector4f wg = w * g4;  // d(A_j) += w g [p; 1]ᵀ, one column register at a time
-          Eigen::Matrix4f& D = dA_[j];
-          D.col(0) += wg * p0;
-          D.col(1) += wg * p1;
-          D.col(2) += wg * p2;
-          D.col(3) += wg;
-          if (correctives) MR += w * ws.skin[j].leftCols<3>();
+      for (int i = 0; i < Vs; ++i) dt += Eigen::Map<const Vec3>(g + 3 * i);
+      // skinning, reversed (same algebra as bodyBackward's sparse path, on the subset only):
+      // d(A_j) = Σ_v w_vj g_v [p_v; 1]ᵀ
+      if (!correctives) {
+        // joint-major: each joint's 3×4 gradient stays in three 4-wide registers
+        for (int j = 0; j < kJoints; ++j) {
+          Eigen::Vector4f r0 = Eigen::Vector4f::Zero(), r1 = r0, r2 = r0;
+          for (int e = c.inflBegin[j]; e < c.inflBegin[j + 1]; ++e) {
+            const int i = c.inflVertex[e];
+            const float w = c.inflWeight[e];
+            const Eigen::Vector4f u(w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w);
+            r0 += g[3 * i] * u;
+            r1 += g[3 * i + 1] * u;
+            r2 += g[3 * i + 2] * u;
+          }
+          dA_[j].row(0) = r0.transpose();
+          dA_[j].row(1) = r1.transpose();
+          dA_[j].row(2) = r2.transpose();
         }
-        if (correctives) c.dPosed.row(i) = (MR.transpose() * gv).transpose();
+      } else {
+        for (int k = 0; k < kJoints; ++k) dA_[k].setZero();
+        for (int i = 0; i < Vs; ++i) {
+          const int v = c.subset()[i];
+          const Vec3 gv(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+          const float p0 = c.rest(i, 0), p1 = c.rest(i, 1), p2 = c.rest(i, 2);
+          const Eigen::Vector4f g4(gv[0], gv[1], gv[2], 0.0f);
+          Mat3 MR = Mat3::Zero();
+          for (int k = 0; k < kMaxInfluences; ++k) {
+            const float w = ww[4 * v + k];
+            if (w == 0.0f) continue;
+            const int j = jj[4 * v + k];
+            const Eigen::Vector4f wg = w * g4;  // d(A_j) += w g [p; 1]ᵀ, one column register at a time
+            Eigen::Matrix4f& D = dA_[j];
+            D.col(0) += wg * p0;
+            D.col(1) += wg * p1;
+            D.col(2) += wg * p2;
+            D.col(3) += wg;
+            MR += w * ws.skin[j].leftCols<3>();
+          }
+          c.dPosed.row(i) = (MR.transpose() * gv).transpose();
+        }
       }
       const JointMat* dJ = nullptr;
       JointMat dJoints;
@@ -140,8 +199,8 @@ class BodyPointsOp : public nn::CustomOp {
       for (int i = kJoints - 1; i >= 1; --i) {
         const int pa = kJointParents[i];
         const Vec3 rel = (J.row(i) - J.row(pa)).transpose();
-        dLocalR[i].noalias() = ws.globalR[pa].transpose() * ws.dGlobalR[i];
-        ws.dGlobalR[pa].noalias() += ws.dGlobalR[i] * ws.localR[i].transpose();
+        dLocalR[i].noalias() = globalR[pa].transpose() * ws.dGlobalR[i];
+        ws.dGlobalR[pa].noalias() += ws.dGlobalR[i] * localR[i].transpose();
         ws.dGlobalR[pa].noalias() += ws.dGlobalT[i] * rel.transpose();
         ws.dGlobalT[pa] += ws.dGlobalT[i];
       }
@@ -157,20 +216,20 @@ class BodyPointsOp : public nn::CustomOp {
           for (int r = 0; r < 3; ++r)
             for (int cc = 0; cc < 3; ++cc) dLocalR[j](r, cc) += df[9 * (j - 1) + 3 * r + cc];
       }
-      const BodyParams& p = c.params;
       if (dIn[0])
         for (int a = 0; a < 3; ++a) dIn[0]->ptr()[3 * b + a] += dt[a];
-      if (dIn[1]) rot6dToMatrixBackward(p.r.data(), dLocalR[0], dIn[1]->ptr() + 6 * b);
-      if (dIn[2])
+      if (dIn[1]) rot6dToMatrixBackward(in[1]->ptr() + 6 * b, dLocalR[0], dIn[1]->ptr() + 6 * b);
+      if (dIn[2]) {
+        const float* pose = in[2]->ptr() + std::size_t(b) * 6 * kBodyJoints;
+        float* dPose = dIn[2]->ptr() + std::size_t(b) * 6 * kBodyJoints;
         for (int j = 1; j <= kBodyJoints; ++j)
-          rot6dToMatrixBackward(p.pose.data() + 6 * (j - 1), dLocalR[j],
-                                dIn[2]->ptr() + std::size_t(b) * 6 * kBodyJoints + 6 * (j - 1));
+          rot6dToMatrixBackward(pose + 6 * (j - 1), dLocalR[j], dPose + 6 * (j - 1));
+      }
       if (dIn[3]) {
         HandPose dl, dr;
         for (int k = 0; k < kHandJoints; ++k) {
-          dl.segment<3>(3 * k) = axisAngleToMatrixBackward<float>(ws.handAxisAngle[k], dLocalR[kLeftHandFirst + k]);
-          dr.segment<3>(3 * k) =
-              axisAngleToMatrixBackward<float>(ws.handAxisAngle[kHandJoints + k], dLocalR[kRightHandFirst + k]);
+          dl.segment<3>(3 * k) = axisAngleToMatrixBackward<float>(handAA[k], dLocalR[kLeftHandFirst + k]);
+          dr.segment<3>(3 * k) = axisAngleToMatrixBackward<float>(handAA[kHandJoints + k], dLocalR[kRightHandFirst + k]);
         }
         float* dh = dIn[3]->ptr() + std::size_t(b) * 2 * kHandPca;
         Eigen::Map<Eigen::Matrix<float, kHandPca, 1>>(dh) += model.handBasisLeft * dl;
@@ -181,7 +240,8 @@ class BodyPointsOp : public nn::CustomOp {
 
  private:
   // Parameters of row b into ctx.params, kinematics into ctx.ws, rest subset into ctx.rest.
-  void rowForward(const std::vector<const Tensor*>& in, int b) {
+  // rest = false leaves ctx.rest as it is (the caller knows it is this row's already).
+  void rowForward(const std::vector<const Tensor*>& in, int b, bool rest) {
     BodyOpContext& c = *ctx_;
     BodyParams& p = c.params;
     p.t = Eigen::Map<const Vec3>(in[0]->ptr() + 3 * b);
@@ -198,6 +258,7 @@ class BodyPointsOp : public nn::CustomOp {
     ForwardOptions fo;
     fo.vertices = false;  // kinematics only; the subset is skinned by the op
     bodyForward(c.model(), p, c.ws, fo);
+    if (!rest) return;
     const int Vs = c.vertexCount();
     const BodyModel& model = c.model();
     for (int i = 0; i < Vs; ++i) c.rest.row(i) = c.ws.vShaped.row(c.subset()[i]);
@@ -215,6 +276,8 @@ class BodyPointsOp : public nn::CustomOp {
 
   std::shared_ptr<BodyOpContext> ctx_;
   bool hasBeta_;
+  bool saved_ = false;                // forward saved the rows' kinematics in ctx (stamp_)
+  unsigned long long stamp_ = 0;
   std::array<Eigen::Matrix4f, kJoints> A_;   // skinning transforms of the current row (last row 0)
   std::array<Eigen::Matrix4f, kJoints> dA_;  // their gradients (last row unused)
 };

@@ -308,6 +308,32 @@ void ContactIndex::radius(const Vec3& q, float r, std::vector<std::pair<uint32_t
   std::sort(out.begin(), out.end());
 }
 
+namespace {
+// nanoflann result set that sets one bit per sample within the radius (RadiusResultSet's test).
+struct MarkResultSet {
+  float radius;
+  std::uint64_t* bits;
+  std::size_t count = 0;
+  void init() {}
+  std::size_t size() const { return count; }
+  bool full() const { return true; }
+  bool addPoint(float dist, uint32_t index) {
+    if (dist < radius) bits[index >> 6] |= std::uint64_t(1) << (index & 63), ++count;
+    return true;
+  }
+  float worstDist() const { return radius; }
+};
+}  // namespace
+
+void ContactIndex::radiusMarks(const Vec3& q, float r, std::vector<std::uint64_t>& bits) const {
+  const std::size_t n = impl_ ? std::size_t(impl_->points.rows()) : 0;
+  bits.assign((n + 63) / 64, 0);
+  if (!impl_) return;
+  MarkResultSet rs{r * r, bits.data()};
+  const float qq[3] = {q.x(), q.y(), q.z()};
+  impl_->tree->findNeighbors(rs, qq, nanoflann::SearchParams(32, 0.0f, false));
+}
+
 int ContactIndex::samples() const { return impl_ ? int(impl_->points.rows()) : 0; }
 const Points& ContactIndex::points() const {
   static const Points empty;

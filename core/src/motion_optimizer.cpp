@@ -51,6 +51,7 @@ class Engine {
  public:
   Engine(const MotionProblem& pb, const MotionOptimizerOptions& opt) : pb_(pb), opt_(opt) {
     validate();
+    handGradient_ = opt.hands;
     F_ = int(pb.frames.size());
     buildLayout();
     const nn::ParamStore& ps = pb.prior->params();
@@ -86,6 +87,8 @@ class Engine {
     return {&T_, &R_, &Z_};
   }
   int frames() const { return F_; }
+  /// Differentiate through the hand PCA too (evaluateMotion's gradient; optimizeMotion only with options.hands).
+  void setHandGradient(bool on) { handGradient_ = on; }
   bool anchored(int f) const { return anchored_[f] != 0; }
 
   void setFrames(const std::vector<MotionFrame>& fr) {
@@ -135,12 +138,15 @@ class Engine {
     Var z = tape_.param(Z_);
     Var x = z;
     for (int k = 0; k < 3; ++k) {  // PosePrior's decoder (pose_prior.h) with constant weights: no weight gradients
-      x = nn::linear(x, tape_.constant(decW_[k]), tape_.constant(decB_[k]));
+      x = nn::linear(x, tape_.constantRef(decW_[k]), tape_.constantRef(decB_[k]));
       if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
     }
     auto t1 = Clock::now();
     prof.decoder += std::chrono::duration<double>(t1 - t0).count();
-    BodyOutput o = bodyPoints(tape_, ctx_, tape_.param(T_), tape_.param(R_), x, tape_.param(H_), tape_.constant(beta_));
+    // The hand PCA is constant unless Adam moves it or a caller asks for its gradient: its
+    // backward (30 axis-angle Jacobians per frame) would be thrown away.
+    Var h = handGradient_ ? tape_.param(H_) : tape_.constant(H_.value);
+    BodyOutput o = bodyPoints(tape_, ctx_, tape_.param(T_), tape_.param(R_), x, h, tape_.constant(beta_));
     X_ = o.points;
     xPtr_ = X_.value().ptr();
     prof.body += since(t1);
@@ -246,7 +252,10 @@ class Engine {
           // and margin cover the far field's one-voxel approximation). Exact: the skipped
           // vertices contribute nothing either way.
           SdfCache& c = sdfCache_[std::size_t(f) * sample_.size() + k];
-          if (opt_.sdfSkip && c.d - 2.f * (x - c.x).norm() > sdfSkipMargin_) continue;
+          if (opt_.sdfSkip) {  // d_last − 2|Δx| > margin, squared (no square root per vertex)
+            const float room = c.d - sdfSkipMargin_;
+            if (room > 0 && 4.f * (x - c.x).squaredNorm() < room * room) continue;
+          }
           Vec3 g;
           const float d = pb_.sdf->distance(x, g);
           c.x = x, c.d = d;
@@ -520,6 +529,7 @@ class Engine {
   std::vector<Run> runs_;
   std::vector<int> pivot_;
   bool labelsFixed_ = false;  // findPivots has labelled the frames
+  bool handGradient_ = false;
   std::vector<Vec3> nearest_;  // per frame × body point: nearest contact sample of the last query
   std::vector<int> nearestSample_;  // its sample index (the next query's hint)
   bool nearestValid_ = false;
@@ -585,6 +595,7 @@ MotionEnergies evaluateMotion(const MotionProblem& problem, const std::vector<Mo
                               const MotionStage& stage, const MotionOptimizerOptions& options,
                               std::vector<MotionFrame>* gradient, bool pivotsFromProblem) {
   Engine eng(problem, options);
+  eng.setHandGradient(gradient != nullptr);
   if (frames.size() != problem.frames.size())
     throw Error("evaluateMotion: " + std::to_string(frames.size()) + " frames for a problem of " +
                 std::to_string(problem.frames.size()));

@@ -24,6 +24,7 @@ int Tape::newNode(int op, const Shape& shape, bool requiresGrad) {
   n.op = op;
   n.value.resize(shape);
   n.param = nullptr;
+  n.ref = nullptr;
   n.inputs.clear();
   n.custom.reset();
   n.requiresGrad = requiresGrad;
@@ -35,6 +36,7 @@ void Tape::clear() {
   for (int i = 0; i < count_; ++i) {
     nodes_[i]->custom.reset();
     nodes_[i]->param = nullptr;
+    nodes_[i]->ref = nullptr;
   }
   count_ = 0;
 }
@@ -47,7 +49,7 @@ void Tape::check(Var v, const char* what) const {
 
 const Tensor& Tape::val(int id) const {
   const Node& n = *nodes_[id];
-  return n.param ? n.param->value : n.value;
+  return n.param ? n.param->value : n.ref ? *n.ref : n.value;
 }
 
 Tensor& Tape::gradAcc(int id) {
@@ -76,6 +78,12 @@ Tensor& Tape::gradOut(int id, bool& assign) {
 Var Tape::constant(const Tensor& t) {
   int id = newNode(detail::kLeaf, t.shape, false);
   nodes_[id]->value.data = t.data;
+  return Var{this, id};
+}
+
+Var Tape::constantRef(const Tensor& t) {
+  int id = newNode(detail::kLeaf, Shape{}, false);
+  nodes_[id]->ref = &t;
   return Var{this, id};
 }
 

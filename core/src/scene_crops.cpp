@@ -40,13 +40,23 @@ int cropPoints(const ContactIndex& index, const CropSpec& spec, std::uint64_t se
   // Candidates: samples within the box's circumscribed sphere, filtered in the canonical frame.
   const Vec3 cc = 0.5f * (spec.boxMin + spec.boxMax);
   const float r = 0.5f * (spec.boxMax - spec.boxMin).norm() + 1e-4f;
-  index.radius(fromCanonical(cc, spec.origin, spec.headingDeg), r, ws.hits);  // sorted by index
+  // A bitmap instead of a sorted hit list: the same samples in index order, without sorting
+  // the sphere's ~10⁵ hits (which cost more than the search itself).
+  index.radiusMarks(fromCanonical(cc, spec.origin, spec.headingDeg), r, ws.marks);
   ws.inside.clear();
   const Points& P = index.points();
-  for (const auto& h : ws.hits) {
-    const Vec3 q = toCanonical(P.row(h.first).transpose(), spec.origin, spec.headingDeg);
-    if ((q.array() >= spec.boxMin.array()).all() && (q.array() <= spec.boxMax.array()).all()) ws.inside.push_back(h.first);
-  }
+  // toCanonical with its cos/sin computed once (the same floats: identical results)
+  const float h = spec.headingDeg * kDeg, ch = std::cos(h), sh = std::sin(h);
+  auto canon = [&](std::uint32_t i) {
+    const Vec3 d = P.row(i).transpose() - spec.origin;
+    return Vec3(d.x() * ch - d.z() * sh, d.y(), d.x() * sh + d.z() * ch);
+  };
+  for (std::size_t w = 0; w < ws.marks.size(); ++w)
+    for (std::uint64_t m = ws.marks[w]; m; m &= m - 1) {
+      const std::uint32_t i = std::uint32_t(w * 64 + unsigned(__builtin_ctzll(m)));
+      const Vec3 q = canon(i);
+      if ((q.array() >= spec.boxMin.array()).all() && (q.array() <= spec.boxMax.array()).all()) ws.inside.push_back(i);
+    }
   const int n = int(ws.inside.size());
   if (n == 0) { out.setZero(); return 0; }
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull);
@@ -56,12 +66,12 @@ int cropPoints(const ContactIndex& index, const CropSpec& spec, std::uint64_t se
     for (int i = 0; i < spec.count; ++i) {
       const int j = i + int(below(std::uint64_t(n - i)));
       std::swap(ws.inside[size_t(i)], ws.inside[size_t(j)]);
-      out.row(i) = toCanonical(P.row(ws.inside[size_t(i)]).transpose(), spec.origin, spec.headingDeg).transpose();
+      out.row(i) = canon(ws.inside[size_t(i)]).transpose();
     }
   } else {
     for (int i = 0; i < spec.count; ++i) {
       const std::uint32_t s = i < n ? ws.inside[size_t(i)] : ws.inside[size_t(below(std::uint64_t(n)))];
-      out.row(i) = toCanonical(P.row(s).transpose(), spec.origin, spec.headingDeg).transpose();
+      out.row(i) = canon(s).transpose();
     }
   }
   return n;

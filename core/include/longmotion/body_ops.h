@@ -54,6 +54,15 @@ class BodyOpContext {
   Points rest;     ///< V'×3 rest vertices of the current row (shaped, + correctives)
   Points dPosed;   ///< V'×3
   BodyParams params;
+  // internal: the subset's skinning influences grouped by joint (offsets kJoints + 1), so the
+  // backward accumulates each joint's transform gradient in registers instead of scattering
+  std::vector<int> inflBegin, inflVertex;
+  std::vector<float> inflWeight;
+  // internal: per-row kinematics the last forward saved for its backward (rows × kJoints), valid
+  // while rowStamp is that forward's stamp; another forward on this context invalidates them
+  std::vector<Mat3> rowGlobalR, rowLocalR;
+  std::vector<Vec3> rowHandAxisAngle;  ///< rows × 30
+  unsigned long long rowStamp = 0, nextStamp = 0;
 
  private:
   const BodyModel* model_;

@@ -45,6 +45,10 @@ class ContactIndex {
   /// on an exact tie the hint is kept. hint < 0 = no hint.
   ContactHit nearest(const Vec3& q, int hint) const;
   ContactHit nearestSurface(const Vec3& q, int hint) const;
+  /// Marks the samples within radius r of q (squared distance < r², as radius()): bit i of
+  /// `bits` (⌈samples()/64⌉ words, cleared first and reused) is set for sample i, so scanning
+  /// the words gives the samples in index order without sorting.
+  void radiusMarks(const Vec3& q, float r, std::vector<std::uint64_t>& bits) const;
   /// All samples within radius r of q, as (sample index, squared distance), sorted by index.
   /// `out` is cleared and reused (keeps its capacity).
   void radius(const Vec3& q, float r, std::vector<std::pair<std::uint32_t, float>>& out) const;

@@ -116,16 +116,14 @@ template <class S> M3<S> axisAngleToMatrix(const V3<S>& w) {
 template <class S> V3<S> axisAngleToMatrixBackward(const V3<S>& w, const M3<S>& dR) {
   S a, b, ap, bp;
   detail::rodriguesCoeffs(w.squaredNorm(), a, b, ap, bp);
-  M3<S> K = skew(w), K2 = K * K;
-  V3<S> g;
-  for (int i = 0; i < 3; ++i) {
-    V3<S> e = V3<S>::Zero();
-    e[i] = 1;
-    M3<S> E = skew(e);
-    M3<S> dRi = ap * w[i] * K + a * E + bp * w[i] * K2 + b * (E * K + K * E);
-    g[i] = (dR.array() * dRi.array()).sum();
-  }
-  return g;
+  // ∂R/∂w_i = ap w_i K + a E_i + bp w_i K² + b (E_i K + K E_i), E_i = skew(e_i); contracted with
+  // dR: ⟨dR, E_i⟩ = vee(dR)_i and ⟨dR, E_i K + K E_i⟩ = vee(dR Kᵀ + Kᵀ dR)_i, so
+  // g = (ap ⟨dR,K⟩ + bp ⟨dR,K²⟩) w + a vee(dR) + b vee(dR Kᵀ + Kᵀ dR).
+  const M3<S> K = skew(w), K2 = K * K;
+  const M3<S> M = dR * K.transpose() + K.transpose() * dR;
+  auto vee = [](const M3<S>& X) { return V3<S>(X(2, 1) - X(1, 2), X(0, 2) - X(2, 0), X(1, 0) - X(0, 1)); };
+  const S c = ap * (dR.array() * K.array()).sum() + bp * (dR.array() * K2.array()).sum();
+  return V3<S>(c * w + a * vee(dR) + b * vee(M));
 }
 
 /// Unit quaternion from a rotation matrix (Shepperd: pivot on the largest diagonal term, so it

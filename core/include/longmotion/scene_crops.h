@@ -31,7 +31,7 @@ CropSpec cropForSegment(const Vec3& startFloor, float startHeadingDeg, const Vec
 
 /// Reusable buffers for cropPoints (no allocation once warmed up).
 struct CropWorkspace {
-  std::vector<std::pair<std::uint32_t, float>> hits;
+  std::vector<std::uint64_t> marks;  ///< samples within the box's sphere (ContactIndex::radiusMarks)
   std::vector<std::uint32_t> inside;
 };
 

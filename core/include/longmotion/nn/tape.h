@@ -86,6 +86,7 @@ struct Node {
   Tensor value;
   Tensor grad;
   Parameter* param = nullptr;     ///< for param leaves: value/grad live in the Parameter
+  const Tensor* ref = nullptr;    ///< for constantRef leaves: the value lives there
   std::vector<int> inputs;
   float f[2] = {0, 0};
   int i[4] = {0, 0, 0, 0};
@@ -106,6 +107,9 @@ class Tape {
 
   /// A value without gradient (data, targets). Copied onto the tape.
   Var constant(const Tensor& t);
+  /// A value without gradient, read in place (no copy): t must outlive this graph and stay
+  /// unchanged until its backward has run (e.g. frozen weights re-used on every tape rebuild).
+  Var constantRef(const Tensor& t);
   /// A leaf whose gradient is wanted: read it with grad(v) after backward.
   Var input(const Tensor& t, bool requiresGrad = true);
   /// A parameter leaf: reads p.value in place (no copy; p must outlive this graph), and backward
