@@ -94,17 +94,24 @@ class BodyPointsOp : public nn::CustomOp {
         A_[j].topRows<3>() = c.ws.skin[j];
         A_[j].row(3).setZero();
       }
+      const Eigen::Vector4f t4(t[0], t[1], t[2], 0.0f);
+      // One 4-float store per vertex (its 4th lane lands on the next point's x, written after):
+      // extracting three scalars went through the stack. The last point is stored by lanes.
+      const int wide = c.config().joints ? Vs : Vs - 1;
       for (int i = 0; i < Vs; ++i) {
         const int v = c.subset()[i];
         const float p0 = c.rest(i, 0), p1 = c.rest(i, 1), p2 = c.rest(i, 2);
-        Eigen::Vector4f y = Eigen::Vector4f::Zero();
+        Eigen::Vector4f y = t4;
         for (int k = 0; k < kMaxInfluences; ++k) {
           const float w = ww[4 * v + k];
           if (w == 0.0f) continue;
           const Eigen::Matrix4f& A = A_[jj[4 * v + k]];
           y += w * (A.col(0) * p0 + A.col(1) * p1 + A.col(2) * p2 + A.col(3));
         }
-        o[3 * i] = y[0] + t[0], o[3 * i + 1] = y[1] + t[1], o[3 * i + 2] = y[2] + t[2];
+        if (i < wide)
+          Eigen::Map<Eigen::Vector4f>(o + 3 * i) = y;
+        else
+          o[3 * i] = y[0], o[3 * i + 1] = y[1], o[3 * i + 2] = y[2];
       }
       if (c.config().joints)
         for (int j = 0; j < kJoints; ++j)

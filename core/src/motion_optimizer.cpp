@@ -403,7 +403,7 @@ class Engine {
       prof.energies += since(tE);
       auto tB = Clock::now();
       for (nn::Parameter* p : params()) p->grad.data.setZero();
-      tape_.backward(X_, dX);
+      tape_.backwardSwap(X_, dX);  // dX is re-zeroed by the next evaluation
       prof.backward += since(tB);
       tE = Clock::now();
     }

@@ -153,7 +153,28 @@ void Tape::backward(Var out, const Tensor& seed) {
   for (int i = 0; i < count_; ++i) nodes_[i]->reached = false;
   if (!needsGrad(out.id)) return;
   gradAcc(out.id).data += seed.data;
-  for (int id = out.id; id >= 0; --id) {
+  reverse(out.id);
+}
+
+void Tape::backwardSwap(Var out, Tensor& seed) {
+  check(out, "Tape::backward");
+  if (seed.shape != val(out.id).shape)
+    throw Error("Tape::backward: seed shape " + seed.shape.str() + " != output shape " + val(out.id).shape.str());
+  for (int i = 0; i < count_; ++i) nodes_[i]->reached = false;
+  if (!needsGrad(out.id)) return;
+  Node& o = *nodes_[out.id];
+  if (o.param) {  // a parameter's grad accumulates: no swap
+    o.param->grad.data += seed.data;
+  } else {
+    std::swap(o.grad, seed);
+    o.reached = true;
+    if (seed.shape != o.grad.shape) seed.resize(o.grad.shape);
+  }
+  reverse(out.id);
+}
+
+void Tape::reverse(int outId) {
+  for (int id = outId; id >= 0; --id) {
     Node& n = *nodes_[id];
     if (!n.reached || !n.requiresGrad || n.op == detail::kLeaf || n.op == detail::kParam) continue;
     if (n.op == detail::kCustom) {

@@ -128,6 +128,10 @@ class Tape {
   void backward(Var loss);
   /// Reverse pass from any output with an explicit seed dL/dout (same shape as out).
   void backward(Var out, const Tensor& seed);
+  /// The same, taking the seed's storage instead of copying it (a large seed, e.g. the motion
+  /// optimizer's per-vertex gradient, is neither zero-filled nor added): afterwards `seed` has
+  /// out's shape and unspecified values, and its buffer is reused by the next call.
+  void backwardSwap(Var out, Tensor& seed);
 
   /// Forgets the graph, keeps buffers for reuse. Invalidates all Vars of this tape.
   void clear();
@@ -149,6 +153,7 @@ class Tape {
   void check(Var v, const char* what) const;
 
  private:
+  void reverse(int outId);  // the reverse sweep of backward, from a seeded output
   std::vector<std::unique_ptr<detail::Node>> nodes_;
   int count_ = 0;
   mutable Tensor zeroGrad_;  ///< returned by grad() for unreached nodes
