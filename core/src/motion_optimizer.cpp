@@ -236,11 +236,56 @@ class Engine {
     float* G = dX.ptr();
     auto grad = [&](int f, int i) { return Eigen::Map<Vec3>(G + (std::size_t(f) * P_ + i) * 3); };
 
-    // ---- collision
-    if (pb_.sdf) {
-      double sum = 0, frac = 0;
-      const double S = double(sample_.size());
-      for (int f = 0; f < F_; ++f) {
+    // One pass over the frames with every term of frame f (collision, contact, the smoothness
+    // pairs (f−1, f), the pivot pulls): a long motion's points and gradients (25 MB each at 60 s)
+    // then go through the caches once instead of once per term. Each term keeps its own
+    // accumulators in frame order, so the energies are those of a term-by-term pass.
+    const double S = double(sample_.size());
+    double colSum = 0, colFrac = 0;
+    auto maskOf = [&](int f) {
+      return pb_.contactParts.empty() ? std::uint32_t(kContactFeet) : pb_.contactParts[f];
+    };
+    auto countOf = [&](std::uint32_t mask) {
+      int n = 0;
+      for (int k = 0; k < kContactPartCount; ++k)
+        if (mask & (1u << k)) n += int(part_[k].size());
+      return n;
+    };
+    int active = 0;
+    double contSum = 0;
+    const float sig = opt_.contactSigma;
+    bool requery = false;
+    if (pb_.contacts) {
+      for (int f = 0; f < F_; ++f) active += countOf(maskOf(f)) > 0;
+      // contactRefresh > 1 reuses the previous nearest samples between re-queries (ICP-style)
+      requery = !nearestValid_ || iteration % std::max(1, opt_.contactRefresh) == 0;
+      nearestValid_ = true;
+      if (nearest_.size() != std::size_t(F_) * V_) {
+        nearest_.assign(std::size_t(F_) * V_, Vec3::Zero());
+        nearestSample_.assign(std::size_t(F_) * V_, -1);
+      }
+    }
+    const float wSmooth = F_ > 1 ? st.smooth / float(F_ - 1) : 0.f;
+    const std::vector<int>* smoothLists[3] = {&sample_, &part_[0], &part_[1]};
+    double smoothS[3] = {0, 0, 0};
+    double footS = 0, lift = 0;
+    const float wf = st.foot / float(F_);
+    auto pull = [&](int f, int foot, const Points& target) {
+      const std::vector<int>& sole = part_[foot];
+      if (sole.empty()) return;
+      double a = 0;
+      const float w = 2.f * wf / float(sole.size());
+      for (std::size_t v = 0; v < sole.size(); ++v) {
+        const Vec3 d = point(f, sole[v]) - target.row(int(v)).transpose();
+        a += d.squaredNorm();
+        if (wantGrad && st.foot != 0) grad(f, sole[v]) += w * d;
+      }
+      footS += a / sole.size();
+    };
+    std::size_t run = 0;  // the pivot run holding frame f
+    for (int f = 0; f < F_; ++f) {
+      // ---- collision
+      if (pb_.sdf) {
         double s = 0;
         hits_.clear();
         for (std::size_t k = 0; k < sample_.size(); ++k) {
@@ -269,122 +314,91 @@ class Engine {
           }
         }
         const int n = int(hits_.size());
-        if (n == 0) continue;
-        // penetration depth summed per 100 sample vertices: continuous in the vertices (a mean
-        // over the penetrating ones only jumps whenever a vertex crosses the surface)
-        sum += kColScale * s / S;
-        frac += double(n) / S;
-        if (wantGrad && st.collision != 0) {
-          const float w = st.collision * kColScale / float(S * F_);
-          for (const Hit& h : hits_) grad(f, h.i) -= w * h.g;
+        if (n > 0) {
+          // penetration depth summed per 100 sample vertices: continuous in the vertices (a mean
+          // over the penetrating ones only jumps whenever a vertex crosses the surface)
+          colSum += kColScale * s / S;
+          colFrac += double(n) / S;
+          if (wantGrad && st.collision != 0) {
+            const float w = st.collision * kColScale / float(S * F_);
+            for (const Hit& h : hits_) grad(f, h.i) -= w * h.g;
+          }
         }
       }
-      e.collision = sum / F_;
-      e.penetratingFraction = frac / F_;
-    }
 
-    // ---- contact
-    if (pb_.contacts) {
-      auto maskOf = [&](int f) {
-        return pb_.contactParts.empty() ? std::uint32_t(kContactFeet) : pb_.contactParts[f];
-      };
-      auto countOf = [&](std::uint32_t mask) {
-        int n = 0;
-        for (int k = 0; k < kContactPartCount; ++k)
-          if (mask & (1u << k)) n += int(part_[k].size());
-        return n;
-      };
-      int active = 0;
-      for (int f = 0; f < F_; ++f) active += countOf(maskOf(f)) > 0;
-      double sum = 0;
-      const float sig = opt_.contactSigma;
-      // contactRefresh > 1 reuses the previous nearest samples between re-queries (ICP-style)
-      const bool requery = !nearestValid_ || iteration % std::max(1, opt_.contactRefresh) == 0;
-      nearestValid_ = true;
-      if (nearest_.size() != std::size_t(F_) * V_) {
-        nearest_.assign(std::size_t(F_) * V_, Vec3::Zero());
-        nearestSample_.assign(std::size_t(F_) * V_, -1);
-      }
-      for (int f = 0; f < F_ && active > 0; ++f) {
+      // ---- contact
+      if (pb_.contacts && active > 0) {
         const std::uint32_t mask = maskOf(f);
         const int n = countOf(mask);
-        if (n == 0) continue;
-        const float w = st.contact / float(active * n);
-        double s = 0;
-        for (int k = 0; k < kContactPartCount; ++k) {
-          if (!(mask & (1u << k))) continue;
-          for (int i : part_[k]) {
-            const Vec3 x = point(f, i);
-            Vec3& near = nearest_[std::size_t(f) * V_ + i];
-            int& hint = nearestSample_[std::size_t(f) * V_ + i];
-            if (requery) {  // the last answer bounds the search: the vertex moved little since
-              const ContactHit h = pb_.contacts->nearestSurface(x, hint);
-              near = h.point, hint = h.sample;
+        if (n > 0) {
+          const float w = st.contact / float(active * n);
+          double s = 0;
+          for (int k = 0; k < kContactPartCount; ++k) {
+            if (!(mask & (1u << k))) continue;
+            for (int i : part_[k]) {
+              const Vec3 x = point(f, i);
+              Vec3& near = nearest_[std::size_t(f) * V_ + i];
+              int& hint = nearestSample_[std::size_t(f) * V_ + i];
+              if (requery) {  // the last answer bounds the search: the vertex moved little since
+                const ContactHit h = pb_.contacts->nearestSurface(x, hint);
+                near = h.point, hint = h.sample;
+              }
+              const Vec3 dv = x - near;  // the sample is held constant
+              const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
+              s += q / (q + sig);
+              if (wantGrad && st.contact != 0) grad(f, i) += (w * sig / ((q + sig) * (q + sig) * q)) * dv;
             }
-            const Vec3 dv = x - near;  // the sample is held constant
-            const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
-            s += q / (q + sig);
-            if (wantGrad && st.contact != 0) grad(f, i) += (w * sig / ((q + sig) * (q + sig) * q)) * dv;
           }
+          contSum += s / n;
         }
-        sum += s / n;
       }
-      if (active > 0) e.contact = sum / active;
-    }
 
-    // ---- smoothness (sample vertices + each sole)
-    if (F_ > 1) {
-      double sum = 0;
-      const float wp = st.smooth / float(F_ - 1);
-      auto term = [&](const std::vector<int>& idx) {
-        if (idx.empty()) return;
-        double s = 0;
-        const float w = 2.f * wp / float(idx.size());
-        for (int f = 0; f + 1 < F_; ++f)
+      // ---- smoothness (sample vertices + each sole): the pair (f − 1, f)
+      if (f > 0)
+        for (int l = 0; l < 3; ++l) {
+          const std::vector<int>& idx = *smoothLists[l];
+          if (idx.empty()) continue;
+          const float w = 2.f * wSmooth / float(idx.size());
+          double s = 0;
           for (int i : idx) {
-            const Vec3 d = point(f + 1, i) - point(f, i);
+            const Vec3 d = point(f, i) - point(f - 1, i);
             s += d.squaredNorm();
             if (wantGrad && st.smooth != 0) {
-              grad(f + 1, i) += w * d;
-              grad(f, i) -= w * d;
+              grad(f, i) += w * d;
+              grad(f - 1, i) -= w * d;
             }
           }
-        sum += s / idx.size();
-      };
-      term(sample_);
-      term(part_[0]);
-      term(part_[1]);
+          smoothS[l] += s;
+        }
+
+      // ---- foot (pivot runs): frame f's pull, and at a run's last frame the pull to the next
+      // run's target and the swing ankle's lift at the run's middle
+      if (!runs_.empty()) {
+        while (run + 1 < runs_.size() && f >= runs_[run].end) ++run;
+        const Run& r = runs_[run];
+        pull(f, r.foot, r.target);
+        if (f == r.end - 1) {
+          if (run + 1 < runs_.size()) pull(f, runs_[run + 1].foot, runs_[run + 1].target);
+          const int mid = (r.begin + r.end - 1) / 2;
+          const int ja = V_ + (r.foot ? kLeftAnkle : kRightAnkle);  // the swing foot's ankle
+          const float d = point(mid, ja)[1] - r.lowAnkle;
+          lift += double(d) * d;
+          if (wantGrad && st.foot != 0) grad(mid, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
+        }
+      }
+    }
+    if (pb_.sdf) {
+      e.collision = colSum / F_;
+      e.penetratingFraction = colFrac / F_;
+    }
+    if (pb_.contacts && active > 0) e.contact = contSum / active;
+    if (F_ > 1) {
+      double sum = 0;
+      for (int l = 0; l < 3; ++l)
+        if (!smoothLists[l]->empty()) sum += smoothS[l] / smoothLists[l]->size();
       e.smooth = sum / (F_ - 1);
     }
-
-    // ---- foot (pivot runs)
-    if (!runs_.empty()) {
-      double s = 0, lift = 0;
-      const float wf = st.foot / float(F_);
-      auto pull = [&](int f, int foot, const Points& target) {
-        const std::vector<int>& sole = part_[foot];
-        if (sole.empty()) return;
-        double a = 0;
-        const float w = 2.f * wf / float(sole.size());
-        for (std::size_t v = 0; v < sole.size(); ++v) {
-          const Vec3 d = point(f, sole[v]) - target.row(int(v)).transpose();
-          a += d.squaredNorm();
-          if (wantGrad && st.foot != 0) grad(f, sole[v]) += w * d;
-        }
-        s += a / sole.size();
-      };
-      for (std::size_t q = 0; q < runs_.size(); ++q) {
-        const Run& r = runs_[q];
-        for (int f = r.begin; f < r.end; ++f) pull(f, r.foot, r.target);
-        if (q + 1 < runs_.size()) pull(r.end - 1, runs_[q + 1].foot, runs_[q + 1].target);
-        const int mid = (r.begin + r.end - 1) / 2;
-        const int ja = V_ + (r.foot ? kLeftAnkle : kRightAnkle);  // the swing foot's ankle
-        const float d = point(mid, ja)[1] - r.lowAnkle;
-        lift += double(d) * d;
-        if (wantGrad && st.foot != 0) grad(mid, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
-      }
-      e.foot = s / F_ + opt_.footLift * lift / runs_.size();
-    }
+    if (!runs_.empty()) e.foot = footS / F_ + opt_.footLift * lift / runs_.size();
 
     // ---- soft anchors
     if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty()) {

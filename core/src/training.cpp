@@ -139,16 +139,69 @@ CvaeLossParts cvaeLoss(nn::Tape& t, const SubgoalCVAE& net, const SubgoalBatch& 
   return p;
 }
 
+namespace {
+// Rows [begin, end) of every per-segment tensor of b (index and pairing too).
+void segmentRows(const SegmentBatch& b, int begin, int end, SegmentBatch& out) {
+  auto rows = [&](const nn::Tensor& x, nn::Tensor& y) {
+    if (x.numel() == 0) {
+      y = nn::Tensor();
+      return;
+    }
+    nn::Shape s = x.shape;
+    const std::size_t per = std::size_t(x.numel()) / std::size_t(s[0]);
+    s.d[0] = end - begin;
+    y.resize(s);
+    std::copy_n(x.ptr() + per * std::size_t(begin), per * std::size_t(end - begin), y.ptr());
+  };
+  rows(b.start, out.start);
+  rows(b.end, out.end);
+  rows(b.target, out.target);
+  rows(b.interp, out.interp);
+  rows(b.points, out.points);
+  rows(b.beta, out.beta);
+  out.index.assign(b.index.begin() + begin, b.index.begin() + end);
+  out.pairing.assign(b.pairing.begin() + begin, b.pairing.begin() + end);
+}
+
+// Inference in chunks of a few segments: each row's result does not depend on the others, and a
+// long request's 30 segments at once (15 k scene points per PointNet layer) ran 4× below the
+// GFLOP/s of a 3-segment batch — the activations no longer fit the caches.
+constexpr int kInferenceChunk = 4;
+
+template <class F> nn::Tensor chunked(const SegmentBatch& b, const F& run) {
+  const int B = b.size();
+  if (B <= kInferenceChunk) return run(b);
+  nn::Tensor out;
+  SegmentBatch part;
+  for (int c = 0; c < B; c += kInferenceChunk) {
+    segmentRows(b, c, std::min(B, c + kInferenceChunk), part);
+    const nn::Tensor y = run(part);
+    if (c == 0) {
+      nn::Shape s = y.shape;
+      s.d[0] = B;
+      out.resize(s);
+    }
+    const std::size_t per = std::size_t(y.numel()) / std::size_t(y.shape[0]);
+    std::copy_n(y.ptr(), std::size_t(y.numel()), out.ptr() + per * std::size_t(c));
+  }
+  return out;
+}
+}  // namespace
+
 nn::Tensor predictSegments(const RouteNet& route, const PoseNet& pose, const SegmentBatch& b) {
-  nn::Tape t;
-  Var r = route.forward(t, b);
-  Var p = pose.forward(t, b, r);
-  return nn::concat({r, p}, 2).value();
+  return chunked(b, [&](const SegmentBatch& x) {
+    nn::Tape t;
+    Var r = route.forward(t, x);
+    Var p = pose.forward(t, x, r);
+    return nn::concat({r, p}, 2).value();
+  });
 }
 
 nn::Tensor predictSegmentsBase(const BaseNet& base, const SegmentBatch& b) {
-  nn::Tape t;
-  return base.forward(t, b).value();
+  return chunked(b, [&](const SegmentBatch& x) {
+    nn::Tape t;
+    return base.forward(t, x).value();
+  });
 }
 
 nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng* rng) {
