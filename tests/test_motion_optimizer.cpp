@@ -354,6 +354,62 @@ BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
   BOOST_TEST(checked == 12);
 }
 
+BOOST_AUTO_TEST_CASE(chunked_evaluation_matches_all_frames_at_once) {
+  // chunkFrames splits the frames into equal chunks posed and backpropagated one at a time (one
+  // halo frame closes the smoothness pair across each boundary): the energies and the gradient
+  // must be those of one pass over all frames, up to float rounding.
+  Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}, {Vec3(0.05f, 0.2f, -0.5f), Vec3(0.8f, 1.2f, 0.5f)}});
+  SceneSDF sdf = buildSdf(s);
+  ContactIndex ci = buildContacts(s);
+  const int F = 7;
+  std::vector<BodyParams> bodies(F, standing());
+  for (int f = 0; f < F; ++f) {
+    bodies[f].t = Vec3(0.03f * f, 0.04f, 0.02f * f);
+    matrixToRot6d<float>(axisAngleToMatrix<float>(Vec3(-0.2f * f, 0, 0)), bodies[f].pose.data() + 6 * (2 - 1));
+  }
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  pb.sdf = &sdf;
+  pb.contacts = &ci;
+  pb.anchors = {0, 6};
+  MotionOptimizerOptions opt;
+  opt.sampleVertices = 80;
+  opt.partVertices = 6;
+  opt.hardAnchors = false;  // the soft anchors' term is per chunk too
+  const MotionStage st{1, 0.02f, 1.f, 1.f, 0.5f, 1.f};
+  std::vector<MotionFrame> x = pb.frames;
+  nn::Rng rng(5);
+  for (MotionFrame& f : x) {
+    for (int k = 0; k < 3; ++k) f.t[k] += rng.uniform(-0.02f, 0.02f);
+    for (int k = 0; k < kPoseLatent; ++k) f.p[k] += rng.uniform(-0.2f, 0.2f);
+  }
+  opt.chunkFrames = 0;
+  std::vector<MotionFrame> g0;
+  const MotionEnergies e0 = evaluateMotion(pb, x, st, opt, &g0, true);
+  BOOST_TEST(e0.collision > 0);
+  BOOST_TEST(e0.smooth > 0);
+  BOOST_TEST(e0.foot > 0);
+  for (int chunk : {1, 2, 3, 5}) {
+    opt.chunkFrames = chunk;
+    std::vector<MotionFrame> g;
+    const MotionEnergies e = evaluateMotion(pb, x, st, opt, &g, true);
+    auto close = [](double a, double b) { return std::abs(a - b) <= 1e-5 * std::max(1.0, std::abs(b)); };
+    BOOST_TEST(close(e.total, e0.total), "chunk " << chunk << ": total " << e.total << " vs " << e0.total);
+    BOOST_TEST(close(e.collision, e0.collision));
+    BOOST_TEST(close(e.contact, e0.contact));
+    BOOST_TEST(close(e.smooth, e0.smooth), "chunk " << chunk << ": smooth " << e.smooth << " vs " << e0.smooth);
+    BOOST_TEST(close(e.foot, e0.foot));
+    BOOST_TEST(close(e.anchor, e0.anchor));
+    float worst = 0, scale = 0;
+    for (int f = 0; f < F; ++f) {
+      worst = std::max({worst, (g[f].t - g0[f].t).cwiseAbs().maxCoeff(), (g[f].r - g0[f].r).cwiseAbs().maxCoeff(),
+                        (g[f].p - g0[f].p).cwiseAbs().maxCoeff(), (g[f].h - g0[f].h).cwiseAbs().maxCoeff()});
+      scale = std::max({scale, g0[f].t.cwiseAbs().maxCoeff(), g0[f].p.cwiseAbs().maxCoeff()});
+    }
+    BOOST_TEST(scale > 0);
+    BOOST_TEST(worst <= 1e-4f * scale, "chunk " << chunk << ": gradient differs by " << worst << " (scale " << scale << ")");
+  }
+}
+
 BOOST_AUTO_TEST_CASE(bad_input) {
   MotionProblem pb = problemFor(encodeMotionFrames(prior(), std::vector<BodyParams>(3, standing())));
   MotionOptimizerOptions opt;

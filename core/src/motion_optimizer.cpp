@@ -131,12 +131,16 @@ class Engine {
   using Clock = std::chrono::steady_clock;
   static double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-  /// Poses the current variables onto a fresh tape (values in X_).
-  void forward() {
+  /// Poses frames [a, a + n) of the current variables onto a fresh tape (values in X_, row 0 =
+  /// frame a). Gradients flow back into the rows of the full variables.
+  void forwardRows(int a, int n) {
     auto t0 = Clock::now();
     tape_.clear();
-    Var z = tape_.param(Z_);
-    Var x = z;
+    auto rows = [&](nn::Parameter& p) {
+      Var v = tape_.param(p);
+      return n == F_ ? v : nn::slice(v, 0, a, n);
+    };
+    Var x = rows(Z_);
     for (int k = 0; k < 3; ++k) {  // PosePrior's decoder (pose_prior.h) with constant weights: no weight gradients
       x = nn::linear(x, tape_.constantRef(decW_[k]), tape_.constantRef(decB_[k]));
       if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
@@ -145,12 +149,21 @@ class Engine {
     prof.decoder += std::chrono::duration<double>(t1 - t0).count();
     // The hand PCA is constant unless Adam moves it or a caller asks for its gradient: its
     // backward (30 axis-angle Jacobians per frame) would be thrown away.
-    Var h = handGradient_ ? tape_.param(H_) : tape_.constant(H_.value);
-    BodyOutput o = bodyPoints(tape_, ctx_, tape_.param(T_), tape_.param(R_), x, h, tape_.constant(beta_));
+    Var h = handGradient_ ? rows(H_) : tape_.constant(n == F_ ? H_.value : sliceRows(H_.value, a, n));
+    BodyOutput o = bodyPoints(tape_, ctx_, rows(T_), rows(R_), x, h, tape_.constant(beta_));
     X_ = o.points;
     xPtr_ = X_.value().ptr();
+    xBase_ = a;
+    xRows_ = n;
     prof.body += since(t1);
     prof.bodyPoints = P_;
+  }
+  /// All frames at once (pivot labelling, the soft anchors' input vertices).
+  void forward() { forwardRows(0, F_); }
+  static Tensor sliceRows(const Tensor& t, int a, int n) {
+    Tensor o(Shape{n, t.shape[1]});
+    o.data = t.data.middleRows(a, n);
+    return o;
   }
 
   /// Pivot runs and their targets from the current X_ (call after forward()). With
@@ -220,26 +233,24 @@ class Engine {
   /// Energies at the current variables with `st`'s weights; if wantGrad, the weighted gradient is
   /// left in the parameters' grad (zeroed first).
   MotionEnergies evaluate(const MotionStage& st, bool wantGrad, bool newPivots, int iteration = 0) {
-    forward();
     if (newPivots) {  // a new stage (or a one-off evaluation): new runs, fresh contact queries
+      forward();
       findPivots();
       nearestValid_ = false;
     }
     ++prof.evaluations;
-    auto tE = Clock::now();
     MotionEnergies e;
     Tensor& dX = dX_;
-    if (wantGrad) {
-      dX.resize(X_.shape());
-      dX.data.setZero();
-    }
-    float* G = dX.ptr();
-    auto grad = [&](int f, int i) { return Eigen::Map<Vec3>(G + (std::size_t(f) * P_ + i) * 3); };
+    float* G = nullptr;
+    auto grad = [&](int f, int i) { return Eigen::Map<Vec3>(G + (std::size_t(f - xBase_) * P_ + i) * 3); };
+    if (wantGrad)
+      for (nn::Parameter* p : params()) p->grad.data.setZero();
 
-    // One pass over the frames with every term of frame f (collision, contact, the smoothness
-    // pairs (f−1, f), the pivot pulls): a long motion's points and gradients (25 MB each at 60 s)
-    // then go through the caches once instead of once per term. Each term keeps its own
-    // accumulators in frame order, so the energies are those of a term-by-term pass.
+    // Frames in chunks of opt.chunkFrames (+ one halo frame for the smoothness pair that
+    // crosses into the next chunk): pose a chunk, take every term of each of its frames
+    // (collision, contact, the smoothness pairs (f−1, f), the pivot pulls) and backpropagate it,
+    // so a long motion's tape, points and gradients stay chunk-sized and in cache (at 60 s they
+    // were 25 MB each per pass). Each term keeps its own accumulators in frame order.
     const double S = double(sample_.size());
     double colSum = 0, colFrac = 0;
     auto maskOf = [&](int f) {
@@ -283,9 +294,23 @@ class Engine {
       footS += a / sole.size();
     };
     std::size_t run = 0;  // the pivot run holding frame f
-    for (int f = 0; f < F_; ++f) {
+    // balanced chunks of at most chunkFrames (184 frames at 128: two of 92, not 128 + 56)
+    const int nChunks = opt_.chunkFrames > 0 ? (F_ + opt_.chunkFrames - 1) / opt_.chunkFrames : 1;
+    const int chunk = (F_ + nChunks - 1) / nChunks;
+    double anchorS = 0;
+    for (int ca = 0; ca < F_; ca += chunk) {
+      const int cb = std::min(F_, ca + chunk), ce = std::min(F_, cb + 1);  // frames [ca, cb), rows to ce
+      if (!(newPivots && ca == 0 && chunk >= F_)) forwardRows(ca, ce - ca);  // (newPivots posed them all)
+      auto tE = Clock::now();
+      if (wantGrad) {
+        dX.resize(X_.shape());
+        dX.data.setZero();
+        G = dX.ptr();
+      }
+    for (int f = ca; f < ce; ++f) {
+      const bool own = f < cb;  // the halo frame only closes the smoothness pair (cb − 1, cb)
       // ---- collision
-      if (pb_.sdf) {
+      if (pb_.sdf && own) {
         double s = 0;
         hits_.clear();
         for (std::size_t k = 0; k < sample_.size(); ++k) {
@@ -327,7 +352,7 @@ class Engine {
       }
 
       // ---- contact
-      if (pb_.contacts && active > 0) {
+      if (pb_.contacts && active > 0 && own) {
         const std::uint32_t mask = maskOf(f);
         const int n = countOf(mask);
         if (n > 0) {
@@ -353,12 +378,23 @@ class Engine {
         }
       }
 
-      // ---- smoothness (sample vertices + each sole): the pair (f − 1, f)
-      if (f > 0)
+      // ---- smoothness (sample vertices + each sole): the pair (f − 1, f), within the chunk's rows
+      if (f > ca)
         for (int l = 0; l < 3; ++l) {
           const std::vector<int>& idx = *smoothLists[l];
           if (idx.empty()) continue;
           const float w = 2.f * wSmooth / float(idx.size());
+          if (contiguous_[l]) {  // consecutive points (the vertex sample): one vectorized pass
+            const int n = 3 * int(idx.size());
+            Eigen::Map<const Eigen::VectorXf> x1(xPtr_ + (std::size_t(f - xBase_) * P_ + idx[0]) * 3, n);
+            Eigen::Map<const Eigen::VectorXf> x0(xPtr_ + (std::size_t(f - 1 - xBase_) * P_ + idx[0]) * 3, n);
+            smoothS[l] += double((x1 - x0).squaredNorm());
+            if (wantGrad && st.smooth != 0) {
+              Eigen::Map<Eigen::VectorXf>(G + (std::size_t(f - xBase_) * P_ + idx[0]) * 3, n) += w * (x1 - x0);
+              Eigen::Map<Eigen::VectorXf>(G + (std::size_t(f - 1 - xBase_) * P_ + idx[0]) * 3, n) -= w * (x1 - x0);
+            }
+            continue;
+          }
           double s = 0;
           for (int i : idx) {
             const Vec3 d = point(f, i) - point(f - 1, i);
@@ -371,20 +407,39 @@ class Engine {
           smoothS[l] += s;
         }
 
-      // ---- foot (pivot runs): frame f's pull, and at a run's last frame the pull to the next
-      // run's target and the swing ankle's lift at the run's middle
-      if (!runs_.empty()) {
+      // ---- foot (pivot runs): frame f's pull, at a run's last frame the pull to the next run's
+      // target, and at its middle frame the swing ankle's lift
+      if (!runs_.empty() && own) {
         while (run + 1 < runs_.size() && f >= runs_[run].end) ++run;
         const Run& r = runs_[run];
         pull(f, r.foot, r.target);
-        if (f == r.end - 1) {
-          if (run + 1 < runs_.size()) pull(f, runs_[run + 1].foot, runs_[run + 1].target);
-          const int mid = (r.begin + r.end - 1) / 2;
+        if (f == r.end - 1 && run + 1 < runs_.size()) pull(f, runs_[run + 1].foot, runs_[run + 1].target);
+        if (f == (r.begin + r.end - 1) / 2) {
           const int ja = V_ + (r.foot ? kLeftAnkle : kRightAnkle);  // the swing foot's ankle
-          const float d = point(mid, ja)[1] - r.lowAnkle;
+          const float d = point(f, ja)[1] - r.lowAnkle;
           lift += double(d) * d;
-          if (wantGrad && st.foot != 0) grad(mid, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
+          if (wantGrad && st.foot != 0) grad(f, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
         }
+      }
+    }
+
+      // ---- soft anchors of this chunk
+      if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty()) {
+        const float w = 2.f * opt_.anchor / float(pb_.anchors.size() * sample_.size());
+        for (int f : pb_.anchors) {
+          if (f < ca || f >= cb) continue;
+          for (int i : sample_) {
+            const Vec3 d = point(f, i) - Eigen::Map<const Vec3>(inputX_.ptr() + (std::size_t(f) * P_ + i) * 3);
+            anchorS += d.squaredNorm();
+            if (wantGrad) grad(f, i) += w * d;
+          }
+        }
+      }
+      prof.energies += since(tE);
+      if (wantGrad) {
+        auto tB = Clock::now();
+        tape_.backwardSwap(X_, dX);  // accumulates into the variables' rows; dX is re-zeroed next chunk
+        prof.backward += since(tB);
       }
     }
     if (pb_.sdf) {
@@ -400,27 +455,9 @@ class Engine {
     }
     if (!runs_.empty()) e.foot = footS / F_ + opt_.footLift * lift / runs_.size();
 
-    // ---- soft anchors
-    if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty()) {
-      double s = 0;
-      const float w = 2.f * opt_.anchor / float(pb_.anchors.size() * sample_.size());
-      for (int f : pb_.anchors)
-        for (int i : sample_) {
-          const Vec3 d = point(f, i) - Eigen::Map<const Vec3>(inputX_.ptr() + (std::size_t(f) * P_ + i) * 3);
-          s += d.squaredNorm();
-          if (wantGrad) grad(f, i) += w * d;
-        }
-      e.anchor = s / (pb_.anchors.size() * sample_.size());
-    }
-
-    if (wantGrad) {
-      prof.energies += since(tE);
-      auto tB = Clock::now();
-      for (nn::Parameter* p : params()) p->grad.data.setZero();
-      tape_.backwardSwap(X_, dX);  // dX is re-zeroed by the next evaluation
-      prof.backward += since(tB);
-      tE = Clock::now();
-    }
+    if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty())
+      e.anchor = anchorS / (pb_.anchors.size() * sample_.size());
+    auto tE = Clock::now();
 
     // ---- prior and input terms act on the variables directly
     {
@@ -490,6 +527,7 @@ class Engine {
     for (const MotionStage& s : opt_.stages)
       if (s.iterations < 0 || !(s.lr > 0)) throw Error("optimizeMotion: a stage needs iterations >= 0 and lr > 0");
     if (opt_.sampleVertices < 1) throw Error("optimizeMotion: sampleVertices must be >= 1");
+    if (opt_.chunkFrames < 0) throw Error("optimizeMotion: chunkFrames must be >= 0");
     if (!(opt_.contactSigma > 0)) throw Error("optimizeMotion: contactSigma must be > 0");
   }
 
@@ -521,10 +559,16 @@ class Engine {
     }
     V_ = int(verts.size());
     P_ = V_ + kJoints;
+    const std::vector<int>* lists[3] = {&sample_, &part_[0], &part_[1]};
+    for (int l = 0; l < 3; ++l) {
+      contiguous_[l] = !lists[l]->empty();
+      for (std::size_t k = 0; k < lists[l]->size(); ++k)
+        if ((*lists[l])[k] != (*lists[l])[0] + int(k)) contiguous_[l] = false;
+    }
     ctx_ = std::make_shared<BodyOpContext>(m, BodyOpConfig{verts, true});
   }
 
-  Vec3 point(int f, int i) const { return Eigen::Map<const Vec3>(xPtr_ + (std::size_t(f) * P_ + i) * 3); }
+  Vec3 point(int f, int i) const { return Eigen::Map<const Vec3>(xPtr_ + (std::size_t(f - xBase_) * P_ + i) * 3); }
 
   const MotionProblem& pb_;
   const MotionOptimizerOptions& opt_;
@@ -539,6 +583,8 @@ class Engine {
   nn::Tape tape_;
   Var X_;
   const float* xPtr_ = nullptr;  // X_'s values (valid until the next forward)
+  int xBase_ = 0, xRows_ = 0;
+  bool contiguous_[3] = {false, false, false};  // smoothness lists that are consecutive point slots    // X_ holds frames [xBase_, xBase_ + xRows_)
   Tensor inputX_, dX_;
   std::vector<Run> runs_;
   std::vector<int> pivot_;

@@ -45,9 +45,11 @@
 // motion loss); ours default to hard. Its squared distances are torch.mean over x, y, z (a third
 // of our squared norms). It uses every vertex; we use the samples below.
 // Cost: collision and smoothness use a strided vertex sample (sampleVertices, ~1000), contact and
-// feet ≤ partVertices per part. 181 frames (6 s) through both default stages: ≈ 1.2 s CPU single
-// thread on the development machine (decoder ≈ 0.45 s, body ≈ 0.4 s, feet contact queries ≈ 0.3 s;
-// SDF lookups are mostly skipped, see sdfSkip). Deterministic (same inputs → same bits).
+// feet ≤ partVertices per part. 184 frames (6 s) through the synthesis stages
+// (synthesisOptimizerDefaults, contact re-queried every 4th iteration): ≈ 0.46 s CPU single thread
+// on the development machine (decoder ≈ 0.18 s forward + backward, body ≈ 0.17 s, energies ≈ 0.13 s;
+// SDF lookups are mostly skipped, see sdfSkip); `longmotion bench` measures it. Deterministic (same
+// inputs → same bits).
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -118,6 +120,12 @@ struct MotionOptimizerOptions {
   /// Skip the SDF lookup of a vertex that provably stayed outside since its last lookup (exact:
   /// same result; false only to check that).
   bool sdfSkip = true;
+  /// At most this many frames posed, scored and backpropagated at a time, in equal chunks (0 =
+  /// all at once): the tape, points and gradients of one chunk stay in cache, so the cost per
+  /// frame does not grow with the motion's length (60 s: 25 MB per pass unchunked). Same
+  /// energies and gradients up to float rounding (one halo frame per chunk is posed twice, for
+  /// the smoothness pair across the boundary).
+  int chunkFrames = 128;
 };
 
 /// Unweighted term values (and the weighted total) at one set of variables.
