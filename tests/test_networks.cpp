@@ -286,6 +286,37 @@ BOOST_AUTO_TEST_CASE(ours_starts_at_linear_interpolation) {
   BOOST_TEST(dev > 0.0);
 }
 
+BOOST_AUTO_TEST_CASE(segment_inference_in_chunks_matches_one_row_at_a_time) {
+  // predictSegments runs a long request's segments a few at a time: each row's result must be
+  // the one it gets alone (rows do not interact), and the rows come back in order.
+  const TrainingData d = syntheticData(9, 0);
+  BatchOptions bo;
+  bo.points = 32;
+  SegmentBatch b;
+  std::vector<int> all(9);
+  for (int i = 0; i < 9; ++i) all[i] = i;
+  makeSegmentBatch(d, all, body(), bo, nullptr, b);
+  NetConfig c;
+  c.points = 32;
+  RouteNet route(c, 1);
+  PoseNet pose(c, 2);
+  const nn::Tensor y = predictSegments(route, pose, b);
+  BOOST_TEST(y.shape == nn::Shape({9, kSegT, kBodyVec}));
+  double worst = 0, spread = 0;
+  for (int i = 0; i < 9; ++i) {
+    SegmentBatch one;
+    makeSegmentBatch(d, {i}, body(), bo, nullptr, one);
+    const nn::Tensor yi = predictSegments(route, pose, one);
+    const std::size_t per = std::size_t(kSegT) * kBodyVec;
+    for (std::size_t k = 0; k < per; ++k) {
+      worst = std::max(worst, double(std::abs(y.ptr()[per * i + k] - yi.ptr()[k])));
+      if (i > 0) spread = std::max(spread, double(std::abs(y.ptr()[per * i + k] - y.ptr()[k])));
+    }
+  }
+  BOOST_TEST(worst < 1e-5, "chunked vs single-row inference differ by " << worst);
+  BOOST_TEST(spread > 1e-3);  // the rows are different segments (an order mix-up would show)
+}
+
 BOOST_AUTO_TEST_CASE(cvae_training_with_body_and_scene_terms) {
   const TrainingData d = syntheticData(0, 8);
   const auto idx = d.subgoalIndices(Split::Train);
