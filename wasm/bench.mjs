@@ -27,7 +27,7 @@ for (let i = 0; i < args.length; ++i) {
   else if (args[i] === '--help' || args[i] === '-h') {
     process.stdout.write('usage: node wasm/bench.mjs [--repeat N] [--native [CLI]] [--room SEED --requests FILE.json]\n' +
       '  --requests: a JSON array of { name, start, end, via?, seed? } run in generated room SEED (default 7);\n' +
-      '  prints { runs: [{ request, frames, synthesize_s, plan_s, cvae_s, route_pose_s, optimize_s, call_s }], ... }\n' +
+      '  prints { runs: [{ request, frames, synthesize_s, plan_s, cvae_s, route_pose_s, optimize_s, optimize_phases_s, call_s }], ... }\n' +
       '  (longmotion bench uses it for its WebAssembly rows)\n');
     process.exit(0);
   } else {
@@ -66,7 +66,8 @@ if (requestsFile) {
       const call = now() - t, ts = res.metrics.timings_s;
       if (!bestRun || ts.synthesize < bestRun.synthesize_s)
         bestRun = { request: r.name, frames: res.frames, synthesize_s: r4(ts.synthesize), plan_s: r4(ts.plan), cvae_s: r4(ts.subgoals),
-          route_pose_s: r4(ts.segments), optimize_s: r4(ts.optimize), call_s: r4(call) };
+          route_pose_s: r4(ts.segments), optimize_s: r4(ts.optimize), call_s: r4(call),
+          ...(ts.optimize_phases ? { optimize_phases_s: ts.optimize_phases } : {}) };
       res.dispose();
     }
     runs.push(bestRun);

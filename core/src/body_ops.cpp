@@ -78,6 +78,14 @@ class BodyPointsOp : public nn::CustomOp {
     }
     for (int b = 0; b < B; ++b) {
       rowForward(in, b, !saved_ || b == 0);
+      if (saved_ && b == 0) {  // every row shares this rest pose: its weighted [p; 1] per influence
+        c.inflU.resize(c.inflVertex.size());
+        for (std::size_t e = 0; e < c.inflVertex.size(); ++e) {
+          const int i = c.inflVertex[e];
+          const float w = c.inflWeight[e];
+          c.inflU[e] = Eigen::Vector4f(w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w);
+        }
+      }
       if (saved_) {
         std::copy(c.ws.globalR.begin(), c.ws.globalR.end(), c.rowGlobalR.begin() + std::size_t(b) * kJoints);
         std::copy(c.ws.localR.begin(), c.ws.localR.end(), c.rowLocalR.begin() + std::size_t(b) * kJoints);
@@ -151,8 +159,13 @@ class BodyPointsOp : public nn::CustomOp {
           Eigen::Vector4f r0 = Eigen::Vector4f::Zero(), r1 = r0, r2 = r0;
           for (int e = c.inflBegin[j]; e < c.inflBegin[j + 1]; ++e) {
             const int i = c.inflVertex[e];
-            const float w = c.inflWeight[e];
-            const Eigen::Vector4f u(w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w);
+            Eigen::Vector4f u;
+            if (saved) {
+              u = c.inflU[e];
+            } else {
+              const float w = c.inflWeight[e];
+              u = Eigen::Vector4f(w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w);
+            }
             r0 += g[3 * i] * u;
             r1 += g[3 * i + 1] * u;
             r2 += g[3 * i + 2] * u;

@@ -37,6 +37,11 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
   }
   j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
                     {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
+  if (rq.optimize) {  // where the optimizer's time went (MotionOptimizerProfile)
+    const MotionOptimizerProfile& p = res.optimizerProfile;
+    j["timings_s"]["optimize_phases"] = {{"decoder", r4(p.decoder)}, {"body", r4(p.body)}, {"energies", r4(p.energies)},
+                                         {"backward", r4(p.backward)}, {"adam", r4(p.adam)}};
+  }
   return j.dump();
 }
 
