@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "longmotion/nn/ops.h"
@@ -52,6 +53,17 @@ namespace {
 
 using JointMat = Eigen::Matrix<float, kJoints, 3, Eigen::RowMajor>;
 
+// 4 floats as one SIMD register with the compilers' vector extensions: SSE/AVX natively and
+// simd128 in WebAssembly, where Eigen 3.4 has no vector backend and its Vector4f ran scalar.
+typedef float f4 __attribute__((vector_size(16), aligned(4)));
+inline f4 splat4(float x) { return f4{x, x, x, x}; }
+inline f4 load4(const float* p) {
+  f4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(float* p, f4 v) { std::memcpy(p, &v, sizeof v); }
+
 void requireFinite(const Tensor& x, const char* what) {
   if (!x.data.allFinite()) throw Error(std::string("body op: ") + what + " contains NaN or infinity");
 }
@@ -79,11 +91,12 @@ class BodyPointsOp : public nn::CustomOp {
     for (int b = 0; b < B; ++b) {
       rowForward(in, b, !saved_ || b == 0);
       if (saved_ && b == 0) {  // every row shares this rest pose: its weighted [p; 1] per influence
-        c.inflU.resize(c.inflVertex.size());
+        c.inflU.resize(4 * c.inflVertex.size());
         for (std::size_t e = 0; e < c.inflVertex.size(); ++e) {
           const int i = c.inflVertex[e];
           const float w = c.inflWeight[e];
-          c.inflU[e] = Eigen::Vector4f(w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w);
+          float* u = &c.inflU[4 * e];
+          u[0] = w * c.rest(i, 0), u[1] = w * c.rest(i, 1), u[2] = w * c.rest(i, 2), u[3] = w;
         }
       }
       if (saved_) {
@@ -98,26 +111,27 @@ class BodyPointsOp : public nn::CustomOp {
       const float* ww = c.model().skinWeights.data();
       // Transforms as 4×4 column-major with a zero last row: each column is one 4-float SIMD
       // register, so y = Σ w (A p) stays in registers (a blended 3×4 went through the stack).
-      for (int j = 0; j < kJoints; ++j) {
-        A_[j].topRows<3>() = c.ws.skin[j];
-        A_[j].row(3).setZero();
-      }
-      const Eigen::Vector4f t4(t[0], t[1], t[2], 0.0f);
+      for (int j = 0; j < kJoints; ++j)
+        for (int col = 0; col < 4; ++col) {
+          const Affine34& M = c.ws.skin[j];
+          A_[j][col] = f4{M(0, col), M(1, col), M(2, col), 0.0f};
+        }
+      const f4 t4{t[0], t[1], t[2], 0.0f};
       // One 4-float store per vertex (its 4th lane lands on the next point's x, written after):
       // extracting three scalars went through the stack. The last point is stored by lanes.
       const int wide = c.config().joints ? Vs : Vs - 1;
       for (int i = 0; i < Vs; ++i) {
         const int v = c.subset()[i];
         const float p0 = c.rest(i, 0), p1 = c.rest(i, 1), p2 = c.rest(i, 2);
-        Eigen::Vector4f y = t4;
+        f4 y = t4;
         for (int k = 0; k < kMaxInfluences; ++k) {
           const float w = ww[4 * v + k];
           if (w == 0.0f) continue;
-          const Eigen::Matrix4f& A = A_[jj[4 * v + k]];
-          y += w * (A.col(0) * p0 + A.col(1) * p1 + A.col(2) * p2 + A.col(3));
+          const std::array<f4, 4>& A = A_[jj[4 * v + k]];
+          y += splat4(w) * (A[0] * splat4(p0) + A[1] * splat4(p1) + A[2] * splat4(p2) + A[3]);
         }
         if (i < wide)
-          Eigen::Map<Eigen::Vector4f>(o + 3 * i) = y;
+          store4(o + 3 * i, y);
         else
           o[3 * i] = y[0], o[3 * i + 1] = y[1], o[3 * i + 2] = y[2];
       }
@@ -156,23 +170,21 @@ class BodyPointsOp : public nn::CustomOp {
       if (!correctives) {
         // joint-major: each joint's 3×4 gradient stays in three 4-wide registers
         for (int j = 0; j < kJoints; ++j) {
-          Eigen::Vector4f r0 = Eigen::Vector4f::Zero(), r1 = r0, r2 = r0;
+          f4 r0 = splat4(0.0f), r1 = r0, r2 = r0;
           for (int e = c.inflBegin[j]; e < c.inflBegin[j + 1]; ++e) {
             const int i = c.inflVertex[e];
-            Eigen::Vector4f u;
+            f4 u;
             if (saved) {
-              u = c.inflU[e];
+              u = load4(&c.inflU[4 * e]);
             } else {
               const float w = c.inflWeight[e];
-              u = Eigen::Vector4f(w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w);
+              u = f4{w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w};
             }
-            r0 += g[3 * i] * u;
-            r1 += g[3 * i + 1] * u;
-            r2 += g[3 * i + 2] * u;
+            r0 += splat4(g[3 * i]) * u;
+            r1 += splat4(g[3 * i + 1]) * u;
+            r2 += splat4(g[3 * i + 2]) * u;
           }
-          dA_[j].row(0) = r0.transpose();
-          dA_[j].row(1) = r1.transpose();
-          dA_[j].row(2) = r2.transpose();
+          for (int col = 0; col < 4; ++col) dA_[j](0, col) = r0[col], dA_[j](1, col) = r1[col], dA_[j](2, col) = r2[col];
         }
       } else {
         for (int k = 0; k < kJoints; ++k) dA_[k].setZero();
@@ -298,7 +310,7 @@ class BodyPointsOp : public nn::CustomOp {
   bool hasBeta_;
   bool saved_ = false;                // forward saved the rows' kinematics in ctx (stamp_)
   unsigned long long stamp_ = 0;
-  std::array<Eigen::Matrix4f, kJoints> A_;   // skinning transforms of the current row (last row 0)
+  std::array<std::array<f4, 4>, kJoints> A_;  // skinning transforms of the current row, by column (last row 0)
   std::array<Eigen::Matrix4f, kJoints> dA_;  // their gradients (last row unused)
 };
 
