@@ -44,6 +44,11 @@ option(LONGMOTION_X86_64_V3 "Compile for x86-64-v3 (AVX2, FMA)" ${LM_HOST_V3})
 if(LONGMOTION_X86_64_V3 AND NOT EMSCRIPTEN)
   add_compile_options(-march=x86-64-v3)
 endif()
+# sqrt without the errno check-and-call after each vsqrtss (nothing here reads errno); lets the
+# optimizer's per-vertex loops keep square roots inline.
+if(NOT EMSCRIPTEN)
+  add_compile_options(-fno-math-errno)
+endif()
 
 # ---------------------------------------------------------------- dependencies
 # Native: Debian packages through their CMake configs. Emscripten: find_package

@@ -131,26 +131,34 @@ class Engine {
   using Clock = std::chrono::steady_clock;
   static double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-  /// Poses frames [a, a + n) of the current variables onto a fresh tape (values in X_, row 0 =
-  /// frame a). Gradients flow back into the rows of the full variables.
-  void forwardRows(int a, int n) {
+  /// PosePrior's decoder (pose_prior.h, constant weights: no weight gradients) on all frames at
+  /// once, on its own tape: one GEMM per layer with M = all frames (per-chunk GEMMs re-pack the
+  /// weights each time and ran 12 % slower per frame at 60 s). Its output feeds the chunks.
+  void forwardDecoder() {
     auto t0 = Clock::now();
+    decTape_.clear();
+    Var x = decTape_.param(Z_);
+    for (int k = 0; k < 3; ++k) {
+      x = nn::linear(x, decTape_.constantRef(decW_[k]), decTape_.constantRef(decB_[k]));
+      if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
+    }
+    pose6_ = x;
+    prof.decoder += since(t0);
+  }
+  /// Poses frames [a, a + n) (decoded poses from forwardDecoder) onto a fresh tape (values in
+  /// X_, row 0 = frame a). Gradients flow back into the rows of T, R, H and into poseRows_.
+  void forwardRows(int a, int n) {
+    auto t1 = Clock::now();
     tape_.clear();
     auto rows = [&](nn::Parameter& p) {
       Var v = tape_.param(p);
       return n == F_ ? v : nn::slice(v, 0, a, n);
     };
-    Var x = rows(Z_);
-    for (int k = 0; k < 3; ++k) {  // PosePrior's decoder (pose_prior.h) with constant weights: no weight gradients
-      x = nn::linear(x, tape_.constantRef(decW_[k]), tape_.constantRef(decB_[k]));
-      if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
-    }
-    auto t1 = Clock::now();
-    prof.decoder += std::chrono::duration<double>(t1 - t0).count();
+    poseRows_ = tape_.input(n == F_ ? pose6_.value() : sliceRows(pose6_.value(), a, n), true);
     // The hand PCA is constant unless Adam moves it or a caller asks for its gradient: its
     // backward (30 axis-angle Jacobians per frame) would be thrown away.
     Var h = handGradient_ ? rows(H_) : tape_.constant(n == F_ ? H_.value : sliceRows(H_.value, a, n));
-    BodyOutput o = bodyPoints(tape_, ctx_, rows(T_), rows(R_), x, h, tape_.constant(beta_));
+    BodyOutput o = bodyPoints(tape_, ctx_, rows(T_), rows(R_), poseRows_, h, tape_.constant(beta_));
     X_ = o.points;
     xPtr_ = X_.value().ptr();
     xBase_ = a;
@@ -159,7 +167,10 @@ class Engine {
     prof.bodyPoints = P_;
   }
   /// All frames at once (pivot labelling, the soft anchors' input vertices).
-  void forward() { forwardRows(0, F_); }
+  void forward() {
+    forwardDecoder();
+    forwardRows(0, F_);
+  }
   static Tensor sliceRows(const Tensor& t, int a, int n) {
     Tensor o(Shape{n, t.shape[1]});
     o.data = t.data.middleRows(a, n);
@@ -243,8 +254,12 @@ class Engine {
     Tensor& dX = dX_;
     float* G = nullptr;
     auto grad = [&](int f, int i) { return Eigen::Map<Vec3>(G + (std::size_t(f - xBase_) * P_ + i) * 3); };
-    if (wantGrad)
+    if (!newPivots) forwardDecoder();  // (newPivots: forward() decoded them)
+    if (wantGrad) {
       for (nn::Parameter* p : params()) p->grad.data.setZero();
+      dPose6_.resize(pose6_.shape());
+      dPose6_.data.setZero();
+    }
 
     // Frames in chunks of opt.chunkFrames (+ one halo frame for the smoothness pair that
     // crosses into the next chunk): pose a chunk, take every term of each of its frames
@@ -294,8 +309,9 @@ class Engine {
       footS += a / sole.size();
     };
     std::size_t run = 0;  // the pivot run holding frame f
-    // balanced chunks of at most chunkFrames (184 frames at 128: two of 92, not 128 + 56)
-    const int nChunks = opt_.chunkFrames > 0 ? (F_ + opt_.chunkFrames - 1) / opt_.chunkFrames : 1;
+    // equal chunks of chunkFrames to 2·chunkFrames − 1 frames (1831 at 96: 19 of ≤ 97; 184: one),
+    // as few as that allows: each chunk re-packs the decoder's weights for its GEMMs
+    const int nChunks = opt_.chunkFrames > 0 ? std::max(1, F_ / opt_.chunkFrames) : 1;
     const int chunk = (F_ + nChunks - 1) / nChunks;
     double anchorS = 0;
     for (int ca = 0; ca < F_; ca += chunk) {
@@ -439,8 +455,15 @@ class Engine {
       if (wantGrad) {
         auto tB = Clock::now();
         tape_.backwardSwap(X_, dX);  // accumulates into the variables' rows; dX is re-zeroed next chunk
+        // the chunk's pose gradient into the decoder's (+=: a halo row is the next chunk's first)
+        dPose6_.data.middleRows(ca, ce - ca) += tape_.grad(poseRows_).data;
         prof.backward += since(tB);
       }
+    }
+    if (wantGrad) {  // the decoder's backward, all frames at once, into Z's gradient
+      auto tB = Clock::now();
+      decTape_.backwardSwap(pose6_, dPose6_);
+      prof.backward += since(tB);
     }
     if (pb_.sdf) {
       e.collision = colSum / F_;
@@ -580,8 +603,9 @@ class Engine {
   nn::Parameter T_, R_, Z_, H_;
   std::vector<MotionFrame> input_;
   std::vector<char> anchored_;
-  nn::Tape tape_;
-  Var X_;
+  nn::Tape tape_, decTape_;  // a chunk's body and energies; the decoder over all frames
+  Var X_, pose6_, poseRows_;  // chunk points; decoded poses (decTape_); the chunk's rows of them (tape_)
+  Tensor dPose6_;             // gradient of the decoded poses, all frames
   const float* xPtr_ = nullptr;  // X_'s values (valid until the next forward)
   int xBase_ = 0, xRows_ = 0;
   bool contiguous_[3] = {false, false, false};  // smoothness lists that are consecutive point slots    // X_ holds frames [xBase_, xBase_ + xRows_)

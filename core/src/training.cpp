@@ -140,19 +140,22 @@ CvaeLossParts cvaeLoss(nn::Tape& t, const SubgoalCVAE& net, const SubgoalBatch& 
 }
 
 namespace {
+// Rows [begin, end) of x (first axis) into y; an empty x gives an empty y.
+void tensorRows(const nn::Tensor& x, int begin, int end, nn::Tensor& y) {
+  if (x.numel() == 0) {
+    y = nn::Tensor();
+    return;
+  }
+  nn::Shape s = x.shape;
+  const std::size_t per = std::size_t(x.numel()) / std::size_t(s[0]);
+  s.d[0] = end - begin;
+  y.resize(s);
+  std::copy_n(x.ptr() + per * std::size_t(begin), per * std::size_t(end - begin), y.ptr());
+}
+
 // Rows [begin, end) of every per-segment tensor of b (index and pairing too).
 void segmentRows(const SegmentBatch& b, int begin, int end, SegmentBatch& out) {
-  auto rows = [&](const nn::Tensor& x, nn::Tensor& y) {
-    if (x.numel() == 0) {
-      y = nn::Tensor();
-      return;
-    }
-    nn::Shape s = x.shape;
-    const std::size_t per = std::size_t(x.numel()) / std::size_t(s[0]);
-    s.d[0] = end - begin;
-    y.resize(s);
-    std::copy_n(x.ptr() + per * std::size_t(begin), per * std::size_t(end - begin), y.ptr());
-  };
+  auto rows = [&](const nn::Tensor& x, nn::Tensor& y) { tensorRows(x, begin, end, y); };
   rows(b.start, out.start);
   rows(b.end, out.end);
   rows(b.target, out.target);
@@ -214,7 +217,27 @@ nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng
 
 nn::Tensor sampleSubgoalsTiled(const SubgoalCVAE& net, const SubgoalBatch& b, int K, nn::Rng& rng) {
   nn::Tape t;
-  const nn::Tensor c = net.condition(t, b).value();
+  // The condition (PointNet over each sub-goal's crop) a few sub-goals at a time, as segment
+  // inference: a 60 s request's 31 crops at once no longer fit the caches. Rows are independent.
+  nn::Tensor c;
+  if (b.size() == 0) {
+    c = net.condition(t, b).value();
+  } else {
+    const int B = b.size();
+    SubgoalBatch part;
+    for (int i0 = 0; i0 < B; i0 += kInferenceChunk) {
+      const int i1 = std::min(B, i0 + kInferenceChunk);
+      tensorRows(b.body, i0, i1, part.body);
+      tensorRows(b.beta, i0, i1, part.beta);
+      tensorRows(b.points, i0, i1, part.points);
+      tensorRows(b.cond, i0, i1, part.cond);
+      part.index.assign(b.index.begin() + i0, b.index.begin() + i1);
+      nn::Tape tc;
+      const nn::Tensor ci = net.condition(tc, part).value();
+      if (i0 == 0) c.resize(nn::Shape{B, ci.shape[1]});
+      c.data.middleRows(i0, i1 - i0) = ci.data;
+    }
+  }
   const int B = b.size(), C = c.shape[1];
   nn::Tensor tiled(nn::Shape{B * K, C});
   for (int i = 0; i < B; ++i)

@@ -120,12 +120,12 @@ struct MotionOptimizerOptions {
   /// Skip the SDF lookup of a vertex that provably stayed outside since its last lookup (exact:
   /// same result; false only to check that).
   bool sdfSkip = true;
-  /// At most this many frames posed, scored and backpropagated at a time, in equal chunks (0 =
-  /// all at once): the tape, points and gradients of one chunk stay in cache, so the cost per
-  /// frame does not grow with the motion's length (60 s: 25 MB per pass unchunked). Same
-  /// energies and gradients up to float rounding (one halo frame per chunk is posed twice, for
-  /// the smoothness pair across the boundary).
-  int chunkFrames = 128;
+  /// Frames posed, scored and backpropagated at a time: equal chunks of chunkFrames to
+  /// 2·chunkFrames − 1 frames (0 = all at once), so the tape, points and gradients of one chunk
+  /// stay in cache and the cost per frame does not grow with the motion's length (60 s: 25 MB
+  /// per pass unchunked). Same energies and gradients up to float rounding (one halo frame per
+  /// chunk is posed twice, for the smoothness pair across the boundary).
+  int chunkFrames = 96;
 };
 
 /// Unweighted term values (and the weighted total) at one set of variables.
