@@ -154,7 +154,11 @@ class Engine {
       Var v = tape_.param(p);
       return n == F_ ? v : nn::slice(v, 0, a, n);
     };
-    poseRows_ = tape_.input(n == F_ ? pose6_.value() : sliceRows(pose6_.value(), a, n), true);
+    if (n != F_) {
+      poseScratch_.resize(Shape{n, pose6_.shape()[1]});
+      poseScratch_.data = pose6_.value().data.middleRows(a, n);
+    }
+    poseRows_ = tape_.input(n == F_ ? pose6_.value() : poseScratch_, true);
     // The hand PCA is constant unless Adam moves it or a caller asks for its gradient: its
     // backward (30 axis-angle Jacobians per frame) would be thrown away.
     Var h = handGradient_ ? rows(H_) : tape_.constant(n == F_ ? H_.value : sliceRows(H_.value, a, n));
@@ -316,7 +320,11 @@ class Engine {
     double anchorS = 0;
     for (int ca = 0; ca < F_; ca += chunk) {
       const int cb = std::min(F_, ca + chunk), ce = std::min(F_, cb + 1);  // frames [ca, cb), rows to ce
-      if (!(newPivots && ca == 0 && chunk >= F_)) forwardRows(ca, ce - ca);  // (newPivots posed them all)
+      // Every chunk poses the same number of rows (the last starts early; its extra leading rows
+      // take no terms): tape buffers, points and gradients keep their sizes, so nothing is
+      // reallocated (and page-faulted in) between chunks.
+      const int ra = nChunks > 1 ? std::max(0, ce - (chunk + 1)) : 0;
+      if (!(newPivots && nChunks == 1)) forwardRows(ra, ce - ra);  // (newPivots posed them all)
       auto tE = Clock::now();
       if (wantGrad) {
         dX.resize(X_.shape());
@@ -456,7 +464,7 @@ class Engine {
         auto tB = Clock::now();
         tape_.backwardSwap(X_, dX);  // accumulates into the variables' rows; dX is re-zeroed next chunk
         // the chunk's pose gradient into the decoder's (+=: a halo row is the next chunk's first)
-        dPose6_.data.middleRows(ca, ce - ca) += tape_.grad(poseRows_).data;
+        dPose6_.data.middleRows(ra, ce - ra) += tape_.grad(poseRows_).data;
         prof.backward += since(tB);
       }
     }
@@ -606,6 +614,7 @@ class Engine {
   nn::Tape tape_, decTape_;  // a chunk's body and energies; the decoder over all frames
   Var X_, pose6_, poseRows_;  // chunk points; decoded poses (decTape_); the chunk's rows of them (tape_)
   Tensor dPose6_;             // gradient of the decoded poses, all frames
+  Tensor poseScratch_;        // a chunk's rows of the decoded poses
   const float* xPtr_ = nullptr;  // X_'s values (valid until the next forward)
   int xBase_ = 0, xRows_ = 0;
   bool contiguous_[3] = {false, false, false};  // smoothness lists that are consecutive point slots    // X_ holds frames [xBase_, xBase_ + xRows_)
