@@ -189,10 +189,7 @@ class Engine {
     runs_.clear();
     if (!keepLabels) pivot_.assign(F_, -1);
     if (F_ < 3) return;
-    const float* X = X_.value().ptr();
-    auto ankle = [&](int f, int foot) {
-      return Eigen::Map<const Vec3>(X + (std::size_t(f) * P_ + V_ + (foot ? kRightAnkle : kLeftAnkle)) * 3);
-    };
+    auto ankle = [&](int f, int foot) { return pivotPts_[std::size_t(f) * pivotWidth() + (foot ? 1 : 0)]; };
     if (keepLabels) {
       buildRuns(pivot_, ankle);
       return;
@@ -225,7 +222,39 @@ class Engine {
     buildRuns(lab, ankle);
   }
 
-  /// Runs of equal labels and each run's target (mean sole position over the run, current X_).
+  /// Points per frame that findPivots reads: both ankles, then each sole's vertices.
+  int pivotWidth() const { return 2 + int(part_[0].size() + part_[1].size()); }
+  /// Copies those points of X_'s frames into pivotPts_.
+  void gatherPivotPoints() {
+    const int W = pivotWidth(), n0 = int(part_[0].size()), n1 = int(part_[1].size());
+    pivotPts_.resize(std::size_t(F_) * W);
+    for (int f = xBase_; f < xBase_ + xRows_; ++f) {
+      Vec3* d = &pivotPts_[std::size_t(f) * W];
+      d[0] = point(f, V_ + kLeftAnkle);
+      d[1] = point(f, V_ + kRightAnkle);
+      for (int v = 0; v < n0; ++v) d[2 + v] = point(f, part_[0][v]);
+      for (int v = 0; v < n1; ++v) d[2 + n0 + v] = point(f, part_[1][v]);
+    }
+  }
+  /// Frames per chunk (see MotionOptimizerOptions::chunkFrames): equal chunks of chunkFrames to
+  /// 2·chunkFrames − 1 frames, as few as that allows.
+  void chunking(int& count, int& size) const {
+    count = opt_.chunkFrames > 0 ? std::max(1, F_ / opt_.chunkFrames) : 1;
+    size = (F_ + count - 1) / count;
+  }
+  /// Poses every frame — chunk by chunk for a long motion, never all frames' points at once —
+  /// and keeps the points findPivots needs. One chunk: X_ then holds all frames.
+  void poseForPivots() {
+    forwardDecoder();
+    int count, size;
+    chunking(count, size);
+    for (int a = 0; a < F_; a += size) {
+      forwardRows(a, count == 1 ? F_ : std::min(size, F_ - a));
+      gatherPivotPoints();
+    }
+  }
+
+  /// Runs of equal labels and each run's target (mean sole position over the run).
   template <class Ankle> void buildRuns(const std::vector<int>& lab, const Ankle& ankle) {
     for (int b = 0; b < F_;) {
       int e = b + 1;
@@ -235,8 +264,10 @@ class Engine {
       const std::vector<int>& sole = part_[run.foot];
       run.target = Points::Zero(int(sole.size()), 3);
       run.lowAnkle = 1e30f;
+      const std::size_t off = 2 + (run.foot ? part_[0].size() : 0);
       for (int f = b; f < e; ++f) {
-        for (std::size_t v = 0; v < sole.size(); ++v) run.target.row(int(v)) += point(f, sole[v]).transpose();
+        const Vec3* pp = &pivotPts_[std::size_t(f) * pivotWidth()];
+        for (std::size_t v = 0; v < sole.size(); ++v) run.target.row(int(v)) += pp[off + v].transpose();
         run.lowAnkle = std::min({run.lowAnkle, ankle(f, 0)[1], ankle(f, 1)[1]});
       }
       run.target /= float(e - b);
@@ -249,7 +280,7 @@ class Engine {
   /// left in the parameters' grad (zeroed first).
   MotionEnergies evaluate(const MotionStage& st, bool wantGrad, bool newPivots, int iteration = 0) {
     if (newPivots) {  // a new stage (or a one-off evaluation): new runs, fresh contact queries
-      forward();
+      poseForPivots();
       findPivots();
       nearestValid_ = false;
     }
@@ -258,7 +289,7 @@ class Engine {
     Tensor& dX = dX_;
     float* G = nullptr;
     auto grad = [&](int f, int i) { return Eigen::Map<Vec3>(G + (std::size_t(f - xBase_) * P_ + i) * 3); };
-    if (!newPivots) forwardDecoder();  // (newPivots: forward() decoded them)
+    if (!newPivots) forwardDecoder();  // (newPivots: poseForPivots decoded them)
     if (wantGrad) {
       for (nn::Parameter* p : params()) p->grad.data.setZero();
       dPose6_.resize(pose6_.shape());
@@ -313,10 +344,8 @@ class Engine {
       footS += a / sole.size();
     };
     std::size_t run = 0;  // the pivot run holding frame f
-    // equal chunks of chunkFrames to 2·chunkFrames − 1 frames (1831 at 96: 19 of ≤ 97; 184: one),
-    // as few as that allows: each chunk re-packs the decoder's weights for its GEMMs
-    const int nChunks = opt_.chunkFrames > 0 ? std::max(1, F_ / opt_.chunkFrames) : 1;
-    const int chunk = (F_ + nChunks - 1) / nChunks;
+    int nChunks, chunk;  // 1831 frames at chunkFrames 96: 19 chunks of ≤ 97; 184: one
+    chunking(nChunks, chunk);
     double anchorS = 0;
     for (int ca = 0; ca < F_; ca += chunk) {
       const int cb = std::min(F_, ca + chunk), ce = std::min(F_, cb + 1);  // frames [ca, cb), rows to ce
@@ -620,6 +649,7 @@ class Engine {
   bool contiguous_[3] = {false, false, false};  // smoothness lists that are consecutive point slots    // X_ holds frames [xBase_, xBase_ + xRows_)
   Tensor inputX_, dX_;
   std::vector<Run> runs_;
+  std::vector<Vec3> pivotPts_;  // per frame: both ankles and the soles' vertices (gatherPivotPoints)
   std::vector<int> pivot_;
   bool labelsFixed_ = false;  // findPivots has labelled the frames
   bool handGradient_ = false;
@@ -698,7 +728,7 @@ MotionEnergies evaluateMotion(const MotionProblem& problem, const std::vector<Mo
       throw Error("evaluateMotion: frame " + std::to_string(f) + " contains NaN or infinity");
   }
   if (pivotsFromProblem) {  // as at a stage start: pivot runs and targets from the problem's frames
-    eng.forward();
+    eng.poseForPivots();
     eng.findPivots();
   }
   eng.setFrames(frames);
