@@ -69,6 +69,41 @@ BOOST_AUTO_TEST_CASE(grad_linear_algebra) {
   GC("linear 3-D, no bias", (std::vector<Parameter*>{&a, &W}), linear(t.param(a), t.param(W)));
 }
 
+BOOST_AUTO_TEST_CASE(constant_ref_and_backward_swap_match_the_copying_forms) {
+  // constantRef reads the tensor in place and backwardSwap takes the seed's buffer: the same
+  // values and gradients as constant + backward(out, seed), also when the tape is rebuilt.
+  ParamStore ps;
+  Rng rng(11);
+  auto& x = rnd(ps, "x", Shape{6, 4}, rng);
+  auto& W = rnd(ps, "W", Shape{5, 4}, rng);
+  auto& bias = rnd(ps, "bias", Shape{5}, rng);
+  Tensor seed(Shape{6, 5});
+  rng.fillUniform(seed, -1.f, 1.f);
+  auto run = [&](bool refs) {
+    Tape t;
+    Tensor g;
+    for (int rebuild = 0; rebuild < 2; ++rebuild) {  // the second pass reuses the tape's buffers
+      t.clear();
+      x.grad = Tensor::zeros(x.value.shape);
+      Var w = refs ? t.constantRef(W.value) : t.constant(W.value);
+      Var b = refs ? t.constantRef(bias.value) : t.constant(bias.value);
+      Var y = leakyRelu(linear(t.param(x), w, b), 0.2f);
+      Tensor s = seed;
+      if (refs)
+        t.backwardSwap(y, s);
+      else
+        t.backward(y, s);
+      BOOST_TEST(s.shape == seed.shape);
+      g = x.grad;
+      if (rebuild == 1) BOOST_TEST(y.value().data.isApprox(leakyRelu(linear(t.param(x), t.constant(W.value), t.constant(bias.value)), 0.2f).value().data));
+    }
+    return g;
+  };
+  const Tensor g0 = run(false), g1 = run(true);
+  BOOST_TEST(g0.data.cwiseAbs().maxCoeff() > 0);
+  BOOST_TEST((g0.data - g1.data).cwiseAbs().maxCoeff() == 0.f);
+}
+
 BOOST_AUTO_TEST_CASE(grad_elementwise_broadcast) {
   ParamStore ps;
   Rng rng(2);

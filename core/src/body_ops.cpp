@@ -90,15 +90,7 @@ class BodyPointsOp : public nn::CustomOp {
     }
     for (int b = 0; b < B; ++b) {
       rowForward(in, b, !saved_ || b == 0);
-      if (saved_ && b == 0) {  // every row shares this rest pose: its weighted [p; 1] per influence
-        c.inflU.resize(4 * c.inflVertex.size());
-        for (std::size_t e = 0; e < c.inflVertex.size(); ++e) {
-          const int i = c.inflVertex[e];
-          const float w = c.inflWeight[e];
-          float* u = &c.inflU[4 * e];
-          u[0] = w * c.rest(i, 0), u[1] = w * c.rest(i, 1), u[2] = w * c.rest(i, 2), u[3] = w;
-        }
-      }
+      if (saved_ && b == 0) fillInfluences();  // every row shares this rest pose
       if (saved_) {
         std::copy(c.ws.globalR.begin(), c.ws.globalR.end(), c.rowGlobalR.begin() + std::size_t(b) * kJoints);
         std::copy(c.ws.localR.begin(), c.ws.localR.end(), c.rowLocalR.begin() + std::size_t(b) * kJoints);
@@ -158,7 +150,10 @@ class BodyPointsOp : public nn::CustomOp {
     const int* jj = model.skinJoints.data();
     const float* ww = model.skinWeights.data();
     for (int b = 0; b < B; ++b) {
-      if (!saved) rowForward(in, b, true);  // recompute the kinematics of this row
+      if (!saved) {  // recompute the kinematics (and, without correctives, w·[p; 1]) of this row
+        rowForward(in, b, true);
+        if (!correctives) fillInfluences();
+      }
       const Mat3* globalR = saved ? &c.rowGlobalR[std::size_t(b) * kJoints] : ws.globalR.data();
       const Mat3* localR = saved ? &c.rowLocalR[std::size_t(b) * kJoints] : ws.localR.data();
       const Vec3* handAA = saved ? &c.rowHandAxisAngle[std::size_t(b) * 2 * kHandJoints] : ws.handAxisAngle.data();
@@ -173,13 +168,7 @@ class BodyPointsOp : public nn::CustomOp {
           f4 r0 = splat4(0.0f), r1 = r0, r2 = r0;
           for (int e = c.inflBegin[j]; e < c.inflBegin[j + 1]; ++e) {
             const int i = c.inflVertex[e];
-            f4 u;
-            if (saved) {
-              u = load4(&c.inflU[4 * e]);
-            } else {
-              const float w = c.inflWeight[e];
-              u = f4{w * c.rest(i, 0), w * c.rest(i, 1), w * c.rest(i, 2), w};
-            }
+            const f4 u = load4(&c.inflU[4 * e]);
             r0 += splat4(g[3 * i]) * u;
             r1 += splat4(g[3 * i + 1]) * u;
             r2 += splat4(g[3 * i + 2]) * u;
@@ -272,6 +261,18 @@ class BodyPointsOp : public nn::CustomOp {
 
  private:
   // Parameters of row b into ctx.params, kinematics into ctx.ws, rest subset into ctx.rest.
+  // ctx.inflU = w·[p; 1] of every influence of the subset, p from ctx.rest.
+  void fillInfluences() {
+    BodyOpContext& c = *ctx_;
+    c.inflU.resize(4 * c.inflVertex.size());
+    for (std::size_t e = 0; e < c.inflVertex.size(); ++e) {
+      const int i = c.inflVertex[e];
+      const float w = c.inflWeight[e];
+      float* u = &c.inflU[4 * e];
+      u[0] = w * c.rest(i, 0), u[1] = w * c.rest(i, 1), u[2] = w * c.rest(i, 2), u[3] = w;
+    }
+  }
+
   // rest = false leaves ctx.rest as it is (the caller knows it is this row's already).
   void rowForward(const std::vector<const Tensor*>& in, int b, bool rest) {
     BodyOpContext& c = *ctx_;

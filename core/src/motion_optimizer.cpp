@@ -154,14 +154,17 @@ class Engine {
       Var v = tape_.param(p);
       return n == F_ ? v : nn::slice(v, 0, a, n);
     };
-    if (n != F_) {
-      poseScratch_.resize(Shape{n, pose6_.shape()[1]});
-      poseScratch_.data = pose6_.value().data.middleRows(a, n);
-    }
-    poseRows_ = tape_.input(n == F_ ? pose6_.value() : poseScratch_, true);
+    // rows [a, a + n) of a tensor, through a reused scratch when that is not all of it
+    auto rowsOf = [&](const Tensor& t, Tensor& scratch) -> const Tensor& {
+      if (n == F_) return t;
+      scratch.resize(Shape{n, t.shape[1]});
+      scratch.data = t.data.middleRows(a, n);
+      return scratch;
+    };
+    poseRows_ = tape_.input(rowsOf(pose6_.value(), poseScratch_), true);
     // The hand PCA is constant unless Adam moves it or a caller asks for its gradient: its
     // backward (30 axis-angle Jacobians per frame) would be thrown away.
-    Var h = handGradient_ ? rows(H_) : tape_.constant(n == F_ ? H_.value : sliceRows(H_.value, a, n));
+    Var h = handGradient_ ? rows(H_) : tape_.constant(rowsOf(H_.value, handScratch_));
     BodyOutput o = bodyPoints(tape_, ctx_, rows(T_), rows(R_), poseRows_, h, tape_.constant(beta_));
     X_ = o.points;
     xPtr_ = X_.value().ptr();
@@ -170,18 +173,13 @@ class Engine {
     prof.body += since(t1);
     prof.bodyPoints = P_;
   }
-  /// All frames at once (pivot labelling, the soft anchors' input vertices).
+  /// All frames at once (the soft anchors' input vertices).
   void forward() {
     forwardDecoder();
     forwardRows(0, F_);
   }
-  static Tensor sliceRows(const Tensor& t, int a, int n) {
-    Tensor o(Shape{n, t.shape[1]});
-    o.data = t.data.middleRows(a, n);
-    return o;
-  }
 
-  /// Pivot runs and their targets from the current X_ (call after forward()). With
+  /// Pivot runs and their targets from pivotPts_ (call after poseForPivots()). With
   /// pivotLabelsOnce, the labels of the first call are kept and only the runs' targets are
   /// re-averaged from the current X_.
   void findPivots() {
@@ -360,121 +358,121 @@ class Engine {
         dX.data.setZero();
         G = dX.ptr();
       }
-    for (int f = ca; f < ce; ++f) {
-      const bool own = f < cb;  // the halo frame only closes the smoothness pair (cb − 1, cb)
-      // ---- collision
-      if (pb_.sdf && own) {
-        double s = 0;
-        hits_.clear();
-        for (std::size_t k = 0; k < sample_.size(); ++k) {
-          const int i = sample_[k];
-          const Vec3 x = point(f, i);
-          // Skip the lookup while the vertex provably stays outside: the trilinear field of a
-          // distance grid changes by at most √3 per metre, so a vertex that was d_last away and
-          // moved less than (d_last − 2 voxels)/2 since cannot have reached the surface (factor
-          // and margin cover the far field's one-voxel approximation). Exact: the skipped
-          // vertices contribute nothing either way.
-          SdfCache& c = sdfCache_[std::size_t(f) * sample_.size() + k];
-          if (opt_.sdfSkip) {  // d_last − 2|Δx| > margin, squared (no square root per vertex)
-            const float room = c.d - sdfSkipMargin_;
-            if (room > 0 && 4.f * (x - c.x).squaredNorm() < room * room) continue;
-          }
-          Vec3 g;
-          const float d = pb_.sdf->distance(x, g);
-          c.x = x, c.d = d;
-          if (d < 0) {
-            // |d|, rounded to d²/2h within kColSoft of the surface: no kink where a vertex enters
-            const float a = -d;
-            if (a < kColSoft)
-              s += a * a / (2 * kColSoft), hits_.push_back({i, (a / kColSoft) * g});
-            else
-              s += a - kColSoft / 2, hits_.push_back({i, g});
-          }
-        }
-        const int n = int(hits_.size());
-        if (n > 0) {
-          // penetration depth summed per 100 sample vertices: continuous in the vertices (a mean
-          // over the penetrating ones only jumps whenever a vertex crosses the surface)
-          colSum += kColScale * s / S;
-          colFrac += double(n) / S;
-          if (wantGrad && st.collision != 0) {
-            const float w = st.collision * kColScale / float(S * F_);
-            for (const Hit& h : hits_) grad(f, h.i) -= w * h.g;
-          }
-        }
-      }
-
-      // ---- contact
-      if (pb_.contacts && active > 0 && own) {
-        const std::uint32_t mask = maskOf(f);
-        const int n = countOf(mask);
-        if (n > 0) {
-          const float w = st.contact / float(active * n);
+      for (int f = ca; f < ce; ++f) {
+        const bool own = f < cb;  // the halo frame only closes the smoothness pair (cb − 1, cb)
+        // ---- collision
+        if (pb_.sdf && own) {
           double s = 0;
-          for (int k = 0; k < kContactPartCount; ++k) {
-            if (!(mask & (1u << k))) continue;
-            for (int i : part_[k]) {
-              const Vec3 x = point(f, i);
-              Vec3& near = nearest_[std::size_t(f) * V_ + i];
-              int& hint = nearestSample_[std::size_t(f) * V_ + i];
-              if (requery) {  // the last answer bounds the search: the vertex moved little since
-                const ContactHit h = pb_.contacts->nearestSurface(x, hint);
-                near = h.point, hint = h.sample;
+          hits_.clear();
+          for (std::size_t k = 0; k < sample_.size(); ++k) {
+            const int i = sample_[k];
+            const Vec3 x = point(f, i);
+            // Skip the lookup while the vertex provably stays outside: the trilinear field of a
+            // distance grid changes by at most √3 per metre, so a vertex that was d_last away and
+            // moved less than (d_last − 2 voxels)/2 since cannot have reached the surface (factor
+            // and margin cover the far field's one-voxel approximation). Exact: the skipped
+            // vertices contribute nothing either way.
+            SdfCache& c = sdfCache_[std::size_t(f) * sample_.size() + k];
+            if (opt_.sdfSkip) {  // d_last − 2|Δx| > margin, squared (no square root per vertex)
+              const float room = c.d - sdfSkipMargin_;
+              if (room > 0 && 4.f * (x - c.x).squaredNorm() < room * room) continue;
+            }
+            Vec3 g;
+            const float d = pb_.sdf->distance(x, g);
+            c.x = x, c.d = d;
+            if (d < 0) {
+              // |d|, rounded to d²/2h within kColSoft of the surface: no kink where a vertex enters
+              const float a = -d;
+              if (a < kColSoft)
+                s += a * a / (2 * kColSoft), hits_.push_back({i, (a / kColSoft) * g});
+              else
+                s += a - kColSoft / 2, hits_.push_back({i, g});
+            }
+          }
+          const int n = int(hits_.size());
+          if (n > 0) {
+            // penetration depth summed per 100 sample vertices: continuous in the vertices (a mean
+            // over the penetrating ones only jumps whenever a vertex crosses the surface)
+            colSum += kColScale * s / S;
+            colFrac += double(n) / S;
+            if (wantGrad && st.collision != 0) {
+              const float w = st.collision * kColScale / float(S * F_);
+              for (const Hit& h : hits_) grad(f, h.i) -= w * h.g;
+            }
+          }
+        }
+
+        // ---- contact
+        if (pb_.contacts && active > 0 && own) {
+          const std::uint32_t mask = maskOf(f);
+          const int n = countOf(mask);
+          if (n > 0) {
+            const float w = st.contact / float(active * n);
+            double s = 0;
+            for (int k = 0; k < kContactPartCount; ++k) {
+              if (!(mask & (1u << k))) continue;
+              for (int i : part_[k]) {
+                const Vec3 x = point(f, i);
+                Vec3& near = nearest_[std::size_t(f) * V_ + i];
+                int& hint = nearestSample_[std::size_t(f) * V_ + i];
+                if (requery) {  // the last answer bounds the search: the vertex moved little since
+                  const ContactHit h = pb_.contacts->nearestSurface(x, hint);
+                  near = h.point, hint = h.sample;
+                }
+                const Vec3 dv = x - near;  // the sample is held constant
+                const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
+                s += q / (q + sig);
+                if (wantGrad && st.contact != 0) grad(f, i) += (w * sig / ((q + sig) * (q + sig) * q)) * dv;
               }
-              const Vec3 dv = x - near;  // the sample is held constant
-              const float q = std::sqrt(dv.squaredNorm() + 1e-4f);
-              s += q / (q + sig);
-              if (wantGrad && st.contact != 0) grad(f, i) += (w * sig / ((q + sig) * (q + sig) * q)) * dv;
             }
+            contSum += s / n;
           }
-          contSum += s / n;
-        }
-      }
-
-      // ---- smoothness (sample vertices + each sole): the pair (f − 1, f), within the chunk's rows
-      if (f > ca)
-        for (int l = 0; l < 3; ++l) {
-          const std::vector<int>& idx = *smoothLists[l];
-          if (idx.empty()) continue;
-          const float w = 2.f * wSmooth / float(idx.size());
-          if (contiguous_[l]) {  // consecutive points (the vertex sample): one vectorized pass
-            const int n = 3 * int(idx.size());
-            Eigen::Map<const Eigen::VectorXf> x1(xPtr_ + (std::size_t(f - xBase_) * P_ + idx[0]) * 3, n);
-            Eigen::Map<const Eigen::VectorXf> x0(xPtr_ + (std::size_t(f - 1 - xBase_) * P_ + idx[0]) * 3, n);
-            smoothS[l] += double((x1 - x0).squaredNorm());
-            if (wantGrad && st.smooth != 0) {
-              Eigen::Map<Eigen::VectorXf>(G + (std::size_t(f - xBase_) * P_ + idx[0]) * 3, n) += w * (x1 - x0);
-              Eigen::Map<Eigen::VectorXf>(G + (std::size_t(f - 1 - xBase_) * P_ + idx[0]) * 3, n) -= w * (x1 - x0);
-            }
-            continue;
-          }
-          double s = 0;
-          for (int i : idx) {
-            const Vec3 d = point(f, i) - point(f - 1, i);
-            s += d.squaredNorm();
-            if (wantGrad && st.smooth != 0) {
-              grad(f, i) += w * d;
-              grad(f - 1, i) -= w * d;
-            }
-          }
-          smoothS[l] += s;
         }
 
-      // ---- foot (pivot runs): frame f's pull, at a run's last frame the pull to the next run's
-      // target, and at its middle frame the swing ankle's lift
-      if (!runs_.empty() && own) {
-        while (run + 1 < runs_.size() && f >= runs_[run].end) ++run;
-        const Run& r = runs_[run];
-        pull(f, r.foot, r.target);
-        if (f == r.end - 1 && run + 1 < runs_.size()) pull(f, runs_[run + 1].foot, runs_[run + 1].target);
-        if (f == (r.begin + r.end - 1) / 2) {
-          const int ja = V_ + (r.foot ? kLeftAnkle : kRightAnkle);  // the swing foot's ankle
-          const float d = point(f, ja)[1] - r.lowAnkle;
-          lift += double(d) * d;
-          if (wantGrad && st.foot != 0) grad(f, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
+        // ---- smoothness (sample vertices + each sole): the pair (f − 1, f), within the chunk's rows
+        if (f > ca)
+          for (int l = 0; l < 3; ++l) {
+            const std::vector<int>& idx = *smoothLists[l];
+            if (idx.empty()) continue;
+            const float w = 2.f * wSmooth / float(idx.size());
+            if (contiguous_[l]) {  // consecutive points (the vertex sample): one vectorized pass
+              const int n = 3 * int(idx.size());
+              Eigen::Map<const Eigen::VectorXf> x1(xPtr_ + (std::size_t(f - xBase_) * P_ + idx[0]) * 3, n);
+              Eigen::Map<const Eigen::VectorXf> x0(xPtr_ + (std::size_t(f - 1 - xBase_) * P_ + idx[0]) * 3, n);
+              smoothS[l] += double((x1 - x0).squaredNorm());
+              if (wantGrad && st.smooth != 0) {
+                Eigen::Map<Eigen::VectorXf>(G + (std::size_t(f - xBase_) * P_ + idx[0]) * 3, n) += w * (x1 - x0);
+                Eigen::Map<Eigen::VectorXf>(G + (std::size_t(f - 1 - xBase_) * P_ + idx[0]) * 3, n) -= w * (x1 - x0);
+              }
+              continue;
+            }
+            double s = 0;
+            for (int i : idx) {
+              const Vec3 d = point(f, i) - point(f - 1, i);
+              s += d.squaredNorm();
+              if (wantGrad && st.smooth != 0) {
+                grad(f, i) += w * d;
+                grad(f - 1, i) -= w * d;
+              }
+            }
+            smoothS[l] += s;
+          }
+
+        // ---- foot (pivot runs): frame f's pull, at a run's last frame the pull to the next run's
+        // target, and at its middle frame the swing ankle's lift
+        if (!runs_.empty() && own) {
+          while (run + 1 < runs_.size() && f >= runs_[run].end) ++run;
+          const Run& r = runs_[run];
+          pull(f, r.foot, r.target);
+          if (f == r.end - 1 && run + 1 < runs_.size()) pull(f, runs_[run + 1].foot, runs_[run + 1].target);
+          if (f == (r.begin + r.end - 1) / 2) {
+            const int ja = V_ + (r.foot ? kLeftAnkle : kRightAnkle);  // the swing foot's ankle
+            const float d = point(f, ja)[1] - r.lowAnkle;
+            lift += double(d) * d;
+            if (wantGrad && st.foot != 0) grad(f, ja)[1] += st.foot * opt_.footLift * 2.f * d / float(runs_.size());
+          }
         }
       }
-    }
 
       // ---- soft anchors of this chunk
       if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty()) {
@@ -643,10 +641,10 @@ class Engine {
   nn::Tape tape_, decTape_;  // a chunk's body and energies; the decoder over all frames
   Var X_, pose6_, poseRows_;  // chunk points; decoded poses (decTape_); the chunk's rows of them (tape_)
   Tensor dPose6_;             // gradient of the decoded poses, all frames
-  Tensor poseScratch_;        // a chunk's rows of the decoded poses
+  Tensor poseScratch_, handScratch_;  // a chunk's rows of the decoded poses / of the hand PCA
   const float* xPtr_ = nullptr;  // X_'s values (valid until the next forward)
-  int xBase_ = 0, xRows_ = 0;
-  bool contiguous_[3] = {false, false, false};  // smoothness lists that are consecutive point slots    // X_ holds frames [xBase_, xBase_ + xRows_)
+  int xBase_ = 0, xRows_ = 0;    // X_ holds frames [xBase_, xBase_ + xRows_)
+  bool contiguous_[3] = {false, false, false};  // smoothness lists that are consecutive point slots
   Tensor inputX_, dX_;
   std::vector<Run> runs_;
   std::vector<Vec3> pivotPts_;  // per frame: both ankles and the soles' vertices (gatherPivotPoints)

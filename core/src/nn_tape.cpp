@@ -146,22 +146,22 @@ void Tape::backward(Var loss) {
   backward(loss, seed);
 }
 
-void Tape::backward(Var out, const Tensor& seed) {
+bool Tape::beginBackward(Var out, const Tensor& seed) {
   check(out, "Tape::backward");
   if (seed.shape != val(out.id).shape)
     throw Error("Tape::backward: seed shape " + seed.shape.str() + " != output shape " + val(out.id).shape.str());
   for (int i = 0; i < count_; ++i) nodes_[i]->reached = false;
-  if (!needsGrad(out.id)) return;
+  return needsGrad(out.id);
+}
+
+void Tape::backward(Var out, const Tensor& seed) {
+  if (!beginBackward(out, seed)) return;
   gradAcc(out.id).data += seed.data;
   reverse(out.id);
 }
 
 void Tape::backwardSwap(Var out, Tensor& seed) {
-  check(out, "Tape::backward");
-  if (seed.shape != val(out.id).shape)
-    throw Error("Tape::backward: seed shape " + seed.shape.str() + " != output shape " + val(out.id).shape.str());
-  for (int i = 0; i < count_; ++i) nodes_[i]->reached = false;
-  if (!needsGrad(out.id)) return;
+  if (!beginBackward(out, seed)) return;
   Node& o = *nodes_[out.id];
   if (o.param) {  // a parameter's grad accumulates: no swap
     o.param->grad.data += seed.data;

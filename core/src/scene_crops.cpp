@@ -11,11 +11,17 @@ namespace {
 constexpr float kDeg = 3.14159265358979f / 180.0f;
 }
 
-Vec3 toCanonical(const Vec3& p, const Vec3& o, float hDeg) {
-  const float h = hDeg * kDeg, c = std::cos(h), s = std::sin(h);
+namespace {
+// R_y(−h) with c = cos h, s = sin h: x' = x cos h − z sin h, z' = x sin h + z cos h.
+Vec3 rotateToCanonical(const Vec3& p, const Vec3& o, float c, float s) {
   const Vec3 d = p - o;
-  // R_y(−h): x' = x cos h − z sin h, z' = x sin h + z cos h.
   return Vec3(d.x() * c - d.z() * s, d.y(), d.x() * s + d.z() * c);
+}
+}  // namespace
+
+Vec3 toCanonical(const Vec3& p, const Vec3& o, float hDeg) {
+  const float h = hDeg * kDeg;
+  return rotateToCanonical(p, o, std::cos(h), std::sin(h));
 }
 
 Vec3 fromCanonical(const Vec3& q, const Vec3& o, float hDeg) {
@@ -47,10 +53,7 @@ int cropPoints(const ContactIndex& index, const CropSpec& spec, std::uint64_t se
   const Points& P = index.points();
   // toCanonical with its cos/sin computed once (the same floats: identical results)
   const float h = spec.headingDeg * kDeg, ch = std::cos(h), sh = std::sin(h);
-  auto canon = [&](std::uint32_t i) {
-    const Vec3 d = P.row(i).transpose() - spec.origin;
-    return Vec3(d.x() * ch - d.z() * sh, d.y(), d.x() * sh + d.z() * ch);
-  };
+  auto canon = [&](std::uint32_t i) { return rotateToCanonical(P.row(i).transpose(), spec.origin, ch, sh); };
   for (std::size_t w = 0; w < ws.marks.size(); ++w)
     for (std::uint64_t m = ws.marks[w]; m; m &= m - 1) {
       const std::uint32_t i = std::uint32_t(w * 64 + unsigned(__builtin_ctzll(m)));

@@ -58,7 +58,7 @@ class BodyOpContext {
   // backward accumulates each joint's transform gradient in registers instead of scattering
   std::vector<int> inflBegin, inflVertex;
   std::vector<float> inflWeight;
-  std::vector<float> inflU;  ///< w·[p; 1] per influence, 4 floats each (the saved rows' shared rest pose)
+  std::vector<float> inflU;  ///< w·[p; 1] per influence, 4 floats each (the current rest pose)
   // internal: per-row kinematics the last forward saved for its backward (rows × kJoints), valid
   // while rowStamp is that forward's stamp; another forward on this context invalidates them
   std::vector<Mat3> rowGlobalR, rowLocalR;

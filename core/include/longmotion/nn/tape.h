@@ -153,6 +153,7 @@ class Tape {
   void check(Var v, const char* what) const;
 
  private:
+  bool beginBackward(Var out, const Tensor& seed);  // checks, clears `reached`; false: nothing to do
   void reverse(int outId);  // the reverse sweep of backward, from a seeded output
   std::vector<std::unique_ptr<detail::Node>> nodes_;
   int count_ = 0;
