@@ -3,6 +3,7 @@
 // interpolation baseline, per class group; and the sub-goal CVAE at held-out sub-goals
 // (penetration, diversity, sitting at seated sub-goals). Markdown + JSON.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include "cli.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/nn/safetensors.h"
+#include "longmotion/subgoal_fit.h"
 #include "longmotion/training.h"
 
 namespace lm::cli {
@@ -45,7 +47,8 @@ int evalRecon(const std::vector<std::string>& argv) {
         "  Reconstruction of held-out segments from their ground-truth start and end bodies for every\n"
         "  network in DIR (default models) and linear interpolation: L1 x100 of t, r (6D), p; MPJPE,\n"
         "  MPVPE, neighbour v2v (mm), per class group; the sub-goal CVAE at held-out sub-goals: vertices\n"
-        "  inside the scene (%%), APD over K samples (m), sitting rate at seated sub-goals. Writes\n"
+        "  inside the scene (%%), APD over K samples (m), sitting rate at seated sub-goals, raw and after\n"
+        "  SubgoalFit (the synthesizer's placement). Writes\n"
         "  OUT/recon_<split>.md and .json (default OUT = DIR/logs).\n");
     return 0;
   }
@@ -125,13 +128,16 @@ int evalRecon(const std::vector<std::string>& argv) {
     md += "\n";
   }
 
-  // ---- sub-goal CVAE
+  // ---- sub-goal CVAE: raw samples, and as the synthesizer uses them (SubgoalFit: snapped to the
+  // condition's floor point and heading, placed on the support, fitted to the scene)
   std::vector<int> sgs = d.subgoalIndices(split);
   if (limit > 0 && int(sgs.size()) > limit) sgs.resize(size_t(limit));
   md += "## SubgoalCVAE at held-out sub-goals (" + std::to_string(sgs.size()) + ", " + std::to_string(K) + " samples each)\n\n"
         "Penetration: vertices with SDF < 0 in the paired scene (%, mean over samples). APD: mean pairwise joint distance over the K "
-        "samples (m). Sit: seated sub-goals whose sample has a gluteus vertex within 5 cm of a seat surface.\n\n"
-        "| model | penetration % | APD m | seated sub-goals | sit rate |\n|---|---|---|---|---|\n";
+        "samples (m). Sit: seated sub-goals whose sample has a gluteus vertex within 5 cm of a seat surface; strict: and both soles "
+        "within 5 cm of a surface and at most 2 % of the vertices deeper than 2 cm. `+ fit`: the samples after SubgoalFit "
+        "(subgoal_fit.h), as the synthesizer places them.\n\n"
+        "| model | penetration % | APD m | seated sub-goals | sit rate | strict sit rate |\n|---|---|---|---|---|---|\n";
   for (const std::string v : {"paper", "ours"}) {
     auto net = loadNetIfExists<SubgoalCVAE>(models + "/cvae_" + v + ".safetensors", "cvae");
     if (!net) continue;
@@ -140,70 +146,114 @@ int evalRecon(const std::vector<std::string>& argv) {
     bo.world = net->config().variant == NetVariant::Paper;
     BodyWorkspace ws = makeWorkspace(body);
     const auto& glute = body.contactParts.at("gluteus");
-    double pen = 0, apd = 0;
-    long penN = 0, apdN = 0, seated = 0, sat = 0;
-    std::vector<float> seatDist, gluteAboveSeat;  // seated samples: gluteus–seat distance, lowest gluteus above the seat top
+    const std::vector<int>* soles[2] = {&body.contactParts.at("left_foot_sole"), &body.contactParts.at("right_foot_sole")};
+    struct Acc {
+      double pen = 0, apd = 0;
+      long penN = 0, apdN = 0, seated = 0, sat = 0, strict = 0;
+      std::vector<float> seatDist, gluteAboveSeat;  // seated samples: gluteus–seat distance, lowest gluteus above the seat top
+    };
+    Acc acc[2];  // raw, fitted
+    double fitSeconds = 0;
     nn::Rng rng(12345);
     for (size_t i = 0; i < sgs.size(); i += 16) {
       std::vector<int> part(sgs.begin() + i, sgs.begin() + std::min(sgs.size(), i + 16));
       SubgoalBatch b;
       makeSubgoalBatch(d, part, body, bo, nullptr, b);
-      std::vector<std::vector<Points>> joints(part.size());
-      std::vector<int> sitHits(part.size(), 0);
-      for (int k = 0; k < K; ++k) {
-        const nn::Tensor y = sampleSubgoals(*net, b, &rng);
+      std::vector<SubgoalTarget> targets;
+      if (!bo.world)  // the `ours` condition holds the floor point and heading in the crop frame
         for (int s = 0; s < b.size(); ++s) {
-          const float* v = y.ptr() + size_t(s) * kBodyVec;
-          bodyForward(body, bodyParamsOf(v, prior, Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(b.beta.ptr() + size_t(s) * kBetas)),
-                      ws, ForwardOptions{true});
-          int inside = 0;
-          for (int q = 0; q < body.numVertices(); ++q)
-            if (boxUnionSdf(b.boxes[size_t(s)], ws.vertices.row(q).transpose()) < 0) ++inside;
-          pen += double(inside) / body.numVertices(), ++penN;
-          joints[size_t(s)].push_back(ws.joints.topRows(22));
-          if (b.state[size_t(s)] == BodyState::Seated) {
-            std::vector<OrientedBox> seats;
-            for (const auto& ob : b.boxes[size_t(s)])
-              if (ob.seat) seats.push_back(ob);
-            float best = 1e9f, low = 1e9f;
-            for (int q : glute) {
-              best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
-              low = std::min(low, ws.vertices(q, 1));
+          const float* cd = b.cond.ptr() + size_t(s) * kCvaeCondDim;
+          targets.push_back({cd[0], cd[1], std::atan2(cd[2], cd[3])});
+        }
+      std::vector<std::vector<Points>> joints[2];
+      std::vector<int> sitHits[2], strictHits[2];
+      for (int f = 0; f < 2; ++f) joints[f].resize(part.size()), sitHits[f].assign(part.size(), 0), strictHits[f].assign(part.size(), 0);
+      for (int k = 0; k < K; ++k) {
+        const nn::Tensor raw = sampleSubgoals(*net, b, &rng);
+        const auto t0 = std::chrono::steady_clock::now();
+        const nn::Tensor fitted =
+            fitSubgoalBodies(body, prior, raw, b.beta, b.state, targets, [&](nn::Tape& t, nn::Var p) { return boxSdfOp(t, p, b.boxes); })
+                .bodies;
+        fitSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        for (int f = 0; f < 2; ++f) {
+          const nn::Tensor& y = f == 0 ? raw : fitted;
+          Acc& A = acc[f];
+          for (int s = 0; s < b.size(); ++s) {
+            const float* v = y.ptr() + size_t(s) * kBodyVec;
+            const auto& boxes = b.boxes[size_t(s)];
+            bodyForward(body, bodyParamsOf(v, prior, Eigen::Map<const Eigen::Matrix<float, kBetas, 1>>(b.beta.ptr() + size_t(s) * kBetas)),
+                        ws, ForwardOptions{true});
+            int inside = 0, deep = 0;
+            for (int q = 0; q < body.numVertices(); ++q) {
+              const float sd = boxUnionSdf(boxes, ws.vertices.row(q).transpose());
+              inside += sd < 0, deep += sd < -0.02f;
             }
-            if (best <= 0.05f) sitHits[size_t(s)]++;
-            seatDist.push_back(best);
-            // the seat under the sub-goal: nearest the condition's pelvis floor point (cond x, z)
-            const float* cd = b.cond.ptr() + size_t(s) * kCvaeCondDim;
-            const float top = nearestSeatTop(b.boxes[size_t(s)], cd[0], cd[1]);
-            if (std::isfinite(top)) gluteAboveSeat.push_back(low - top);
+            A.pen += double(inside) / body.numVertices(), ++A.penN;
+            joints[f][size_t(s)].push_back(ws.joints.topRows(22));
+            if (b.state[size_t(s)] == BodyState::Seated) {
+              std::vector<OrientedBox> seats;
+              for (const auto& ob : boxes)
+                if (ob.seat) seats.push_back(ob);
+              float best = 1e9f, low = 1e9f, feet = 0;
+              for (int q : glute) {
+                best = std::min(best, std::abs(boxUnionSdf(seats, ws.vertices.row(q).transpose())));
+                low = std::min(low, ws.vertices(q, 1));
+              }
+              for (const auto* sole : soles) {
+                float m = 1e9f;
+                for (int q : *sole) m = std::min(m, std::abs(boxUnionSdf(boxes, ws.vertices.row(q).transpose())));
+                feet = std::max(feet, m);
+              }
+              const bool sits = best <= 0.05f;
+              sitHits[f][size_t(s)] += sits;
+              strictHits[f][size_t(s)] += sits && feet <= 0.05f && deep <= 0.02 * body.numVertices();
+              A.seatDist.push_back(best);
+              // the seat under the sub-goal: nearest the condition's pelvis floor point (cond x, z)
+              const float* cd = b.cond.ptr() + size_t(s) * kCvaeCondDim;
+              const float top = nearestSeatTop(boxes, cd[0], cd[1]);
+              if (std::isfinite(top)) A.gluteAboveSeat.push_back(low - top);
+            }
           }
         }
       }
-      for (int s = 0; s < b.size(); ++s) {
-        double sum = 0;
-        int n = 0;
-        for (int x = 0; x < K; ++x)
-          for (int y2 = x + 1; y2 < K; ++y2, ++n) sum += (joints[size_t(s)][size_t(x)] - joints[size_t(s)][size_t(y2)]).rowwise().norm().mean();
-        apd += sum / std::max(1, n), ++apdN;
-        if (b.state[size_t(s)] == BodyState::Seated) seated += K, sat += sitHits[size_t(s)];
-      }
+      for (int f = 0; f < 2; ++f)
+        for (int s = 0; s < b.size(); ++s) {
+          double sum = 0;
+          int n = 0;
+          const auto& J = joints[f][size_t(s)];
+          for (int x = 0; x < K; ++x)
+            for (int y2 = x + 1; y2 < K; ++y2, ++n) sum += (J[size_t(x)] - J[size_t(y2)]).rowwise().norm().mean();
+          acc[f].apd += sum / std::max(1, n), ++acc[f].apdN;
+          if (b.state[size_t(s)] == BodyState::Seated)
+            acc[f].seated += K, acc[f].sat += sitHits[f][size_t(s)], acc[f].strict += strictHits[f][size_t(s)];
+        }
     }
-    const double penPct = penN ? 100 * pen / penN : 0, apdM = apdN ? apd / apdN : 0;
-    const double sitRate = seated ? double(sat) / seated : std::nan("");
     auto median = [](std::vector<float> x) {
       if (x.empty()) return std::nan("");
       std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
       return double(x[x.size() / 2]);
     };
-    J["cvae"][v] = {{"subgoals", sgs.size()}, {"samples", K}, {"penetration_pct", penPct}, {"apd_m", apdM},
-                    {"seated_subgoals", seated / K}, {"sit_rate", sitRate},
-                    {"seated_gluteus_seat_distance_median_m", median(seatDist)},
-                    {"seated_gluteus_above_seat_top_median_m", median(gluteAboveSeat)}};
-    char line[256];
-    std::snprintf(line, sizeof line, "| %s | %.2f | %.3f | %ld | %.2f |\n", v.c_str(), penPct, apdM, seated / K, sitRate);
-    md += line;
-    std::fprintf(stderr, "eval recon: cvae %-6s penetration %.2f %%  APD %.3f m  sit %.2f (%ld seated; gluteus-seat median %.3f m, lowest gluteus %.3f m above the seat top)\n",
-                 v.c_str(), penPct, apdM, sitRate, seated / K, median(seatDist), median(gluteAboveSeat));
+    for (int f = 0; f < 2; ++f) {
+      const Acc& A = acc[f];
+      const std::string name = f == 0 ? v : v + " + fit";
+      const double penPct = A.penN ? 100 * A.pen / A.penN : 0, apdM = A.apdN ? A.apd / A.apdN : 0;
+      const double sitRate = A.seated ? double(A.sat) / A.seated : std::nan("");
+      const double strictRate = A.seated ? double(A.strict) / A.seated : std::nan("");
+      nlohmann::json& j = J["cvae"][f == 0 ? v : v + "_fit"];
+      j = {{"subgoals", sgs.size()}, {"samples", K}, {"penetration_pct", penPct}, {"apd_m", apdM},
+           {"seated_subgoals", A.seated / K}, {"sit_rate", sitRate}, {"strict_sit_rate", strictRate},
+           {"seated_gluteus_seat_distance_median_m", median(A.seatDist)},
+           {"seated_gluteus_above_seat_top_median_m", median(A.gluteAboveSeat)}};
+      if (f == 1) j["fit_seconds_per_body"] = fitSeconds / std::max<double>(1, double(A.penN));
+      char line[256];
+      std::snprintf(line, sizeof line, "| %s | %.2f | %.3f | %ld | %.2f | %.2f |\n", name.c_str(), penPct, apdM, A.seated / K, sitRate,
+                    strictRate);
+      md += line;
+      std::fprintf(stderr,
+                   "eval recon: cvae %-10s penetration %.2f %%  APD %.3f m  sit %.2f strict %.2f (%ld seated; gluteus-seat median %.3f m, "
+                   "lowest gluteus %.3f m above the seat top)\n",
+                   name.c_str(), penPct, apdM, sitRate, strictRate, A.seated / K, median(A.seatDist), median(A.gluteAboveSeat));
+    }
   }
   fs::create_directories(out);
   writeFileAtomic(out + "/recon_" + splitS + ".md", md);

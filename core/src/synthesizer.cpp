@@ -10,6 +10,7 @@
 #include "longmotion/nn/safetensors.h"
 #include "longmotion/rotations.h"
 #include "longmotion/scene_crops.h"
+#include "longmotion/subgoal_fit.h"
 #include "longmotion/training.h"
 
 namespace lm {
@@ -314,7 +315,9 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
       const float pelvisH = ws.joints(0, 1) + dy - floorY;
       const bool standing = pelvisH > 0.8f * standPelvis;
       double score = 10.0 * inside / n + 2.0 * std::abs(dy);
-      if (seatedGoal) score += standing ? 1.0 : 0.0;
+      // seated: the feet should reach the floor with the gluteus on the seat (a posture for a
+      // higher seat would put them through the floor, one for a lower seat in the air)
+      if (seatedGoal) score += (standing ? 1.0 : 0.0) + 5.0 * std::abs(soleMin + dy - floorY);
       else score += standing ? 0.0 : 1.0;
       if (score < bestScore) {
         bestScore = score;
@@ -322,6 +325,18 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
         goalBodies[size_t(i)].segment<3>(0) = p.t;
       }
     }
+  }
+  // The seated end is fitted to the seat (SubgoalFit: the CVAE's seated postures float above the
+  // seat with the feet in the air; the optimizer holds anchors fixed, so it would not land them).
+  if (sit) {
+    nn::Tensor one(nn::Shape{1, kBodyVec}), beta(nn::Shape{1, kBetas});
+    std::copy_n(goalBodies.back().data(), kBodyVec, one.ptr());
+    std::copy_n(rq.beta.data(), kBetas, beta.ptr());
+    const CanonicalFrame& f = frames.back();
+    const SubgoalTarget g{f.origin.x(), f.origin.z(), f.headingDeg * kRadPerDeg};
+    const SubgoalFitResult fr = fitSubgoalBodies(body, prior, one, beta, {BodyState::Seated}, {g},
+                                                 [&](nn::Tape& t, nn::Var p) { return sdfDistance(t, ps.sdf, p); });
+    goalBodies.back() = Eigen::Map<const BodyVec>(fr.bodies.ptr());
   }
   res.seconds.subgoals = since(t1);
 
