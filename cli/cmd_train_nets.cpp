@@ -449,7 +449,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
         "  frozen route), cvae and base, the no-scene and t-only ablations of ours, and evaluates on the\n"
         "  test subjects (DIR/logs/recon_test.md, .json). --limit N uses only N samples per split.\n"
         "  --keep-best keeps the epoch with the lowest validation loss (the validation subject only walks,\n"
-        "  so by default the last epoch is kept). --joint-loss W (ours route / pose; default 0) adds W x\n"
+        "  so by default the last epoch is kept). --joint-loss W (ours route / pose; default 3, 0 = L1 only) adds W x\n"
         "  the mean distance (m) of the 22 body joints to the target's, the body posed in the graph with\n"
         "  the pose prior --prior (default models/pose_prior.safetensors).\n",
         kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());
@@ -473,7 +473,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   o.limit = a.integer("limit", 0, 0, 1 << 30);
   const std::string prior = a.get("prior", modelsDir() + "/pose_prior.safetensors");
   o.prior = prior;
-  o.jointLoss = float(a.number("joint-loss", 0.0, 0.0, 1000.0));  // 0: as the committed weights (models/README.md)
+  o.jointLoss = float(a.number("joint-loss", 3.0, 0.0, 1000.0));  // 3: as the committed weights (models/README.md)
   if (o.routeTOnly && kind != "route" && kind != "all") throw Error("--route-t-only: applies to train route only");
   const auto t0 = std::chrono::steady_clock::now();
   if (!fs::exists(o.data)) {
