@@ -6,6 +6,7 @@
 #include <cmath>
 #include <ctime>
 
+#include "committed_models.h"
 #include "longmotion/body_ops.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/motion_optimizer.h"
@@ -15,19 +16,8 @@ using namespace lm;
 
 namespace {
 
-const BodyModel& mannequin() {
-  static const BodyModel m = buildMannequin();
-  return m;
-}
-
-const PosePrior& prior() {
-  static PosePrior* p = [] {
-    auto* q = new PosePrior();
-    q->load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors");
-    return q;
-  }();
-  return *p;
-}
+using testing_models::mannequin;
+const PosePrior& prior() { return testing_models::committedPrior(); }
 
 Scene boxesScene(const std::vector<std::pair<Vec3, Vec3>>& boxes) {
   std::vector<Vec3> v;

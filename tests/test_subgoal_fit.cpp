@@ -5,6 +5,7 @@
 #include <boost/test/unit_test.hpp>
 #include <cmath>
 
+#include "committed_models.h"
 #include "longmotion/box_sdf.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/rotations.h"
@@ -14,19 +15,8 @@ using namespace lm;
 
 namespace {
 
-const BodyModel& mannequin() {
-  static const BodyModel m = buildMannequin();
-  return m;
-}
-
-const PosePrior& prior() {
-  static PosePrior* p = [] {
-    auto* q = new PosePrior();
-    q->load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors");
-    return q;
-  }();
-  return *p;
-}
+using testing_models::mannequin;
+const PosePrior& prior() { return testing_models::committedPrior(); }
 
 // floor slab (top y = 0) and a 1 m × 1 m seat block (top y = 0.45) at x ∈ [1.5, 2.5]
 std::vector<OrientedBox> room() {
