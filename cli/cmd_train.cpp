@@ -64,10 +64,12 @@ int trainPosePrior(const std::vector<std::string>& argv) {
         "  --augment-deg D: every epoch each joint rotation of each training pose is turned by a fresh\n"
         "  random rotation (axis-angle components ~ N(0, D deg), default 0 = off, as the committed weights)\n"
         "  — input and target alike — so the prior also covers poses near the training poses\n"
+        "  --encoder-from FILE: start from the prior FILE and train only its encoder (decoder frozen;\n"
+        "  loss adds the error of decode(mu)), so the latent space the rest of the system uses stays.\n"
         "  (models/README.md: 4 deg, KL 3e-3 gives 5.2 deg on the test subjects instead of 6.2).\n");
     return 0;
   }
-  Args a(argv, {}, {"data", "epochs", "batch", "lr", "kl", "augment-deg", "seed", "out", "log"}, "train pose-prior");
+  Args a(argv, {}, {"data", "epochs", "batch", "lr", "kl", "augment-deg", "seed", "out", "log", "encoder-from"}, "train pose-prior");
   const std::string data = a.get("data", defaultDataPath());
   const int epochs = a.integer("epochs", 150, 1, 100000);
   const int batch = a.integer("batch", 256, 1, 65536);
@@ -77,6 +79,7 @@ int trainPosePrior(const std::vector<std::string>& argv) {
   const int seed = a.integer("seed", 1, 0, 1 << 30);
   const std::string out = a.get("out", modelsDefault() + "/pose_prior.safetensors");
   const std::string logDir = a.get("log", "out/train");
+  const std::string encoderFrom = a.get("encoder-from", "");
 
   const BodyModel body = buildMannequin();
   const auto clips = listMocap(data);
@@ -88,7 +91,21 @@ int trainPosePrior(const std::vector<std::string>& argv) {
                train.poses.size(), train.clips, train.seconds, val.poses.size());
 
   PosePrior prior(uint64_t(seed) + 1);
-  nn::Adam adam(prior.params(), nn::AdamOptions{lr});
+  // --encoder-from: the decoder (what every consumer of the latent uses: sampling, the networks'
+  // outputs, the optimizer) stays as it is; only the encoder learns to find better latents for it
+  std::vector<nn::Parameter*> trained = prior.params().all();
+  if (!encoderFrom.empty()) {
+    prior.load(encoderFrom);
+    trained.clear();
+    for (nn::Parameter* q : prior.params().all())
+      if (q->name.find(".dec") == std::string::npos) trained.push_back(q);
+      else q->trainable = false;
+    if (trained.empty() || trained.size() == prior.params().all().size())
+      throw Error("train pose-prior: --encoder-from: cannot tell the encoder's parameters from the decoder's");
+    std::fprintf(stderr, "train pose-prior: fine-tuning the encoder of %s (%zu tensors), decoder frozen\n", encoderFrom.c_str(),
+                 trained.size());
+  }
+  nn::Adam adam(trained, nn::AdamOptions{lr});
   const int steps = int((train.poses.size() + batch - 1) / batch);
   adam.schedule = nn::cosineDecay(epochs * steps, lr * 0.02f);
   nn::Rng rng{uint64_t(seed)};
@@ -108,7 +125,7 @@ int trainPosePrior(const std::vector<std::string>& argv) {
   for (int ep = 1; ep <= epochs; ++ep) {
     for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[size_t(rng.next() % (i + 1))]);
     // KL weight ramps up over the first 10 % of the epochs so the decoder learns poses first
-    const float wkl = klWeight * std::min(1.0f, float(ep) / std::max(1.0f, 0.1f * epochs));
+    const float wkl = encoderFrom.empty() ? klWeight * std::min(1.0f, float(ep) / std::max(1.0f, 0.1f * epochs)) : klWeight;
     double sumLoss = 0, sumRec = 0, sumKl = 0;
     int nb = 0;
     for (size_t b0 = 0; b0 + batch <= order.size(); b0 += batch) {
@@ -137,6 +154,9 @@ int trainPosePrior(const std::vector<std::string>& argv) {
       nn::Var rec = nn::scale(nn::mseLoss(Rp, Rt), float(9 * kBodyJoints));
       nn::Var kl = nn::mean(nn::klDiagGaussian(mu, logvar));
       nn::Var loss = rec + nn::scale(kl, wkl);
+      if (!encoderFrom.empty())  // the latent consumers read μ: fit decode(μ) too
+        loss = loss + nn::scale(nn::mseLoss(nn::rot6dToMatrix(nn::reshape(prior.decode(tape, mu), nn::Shape{batch, kBodyJoints, 6})), Rt),
+                                float(9 * kBodyJoints));
       adam.zeroGrad();
       tape.backward(loss);
       nn::clipGradNorm(adam.params(), 10.0f);

@@ -118,11 +118,11 @@ BOOST_AUTO_TEST_CASE(committed_weights_reconstruct_test_subjects) {
   const double deg = all / nAll * 180.0 / M_PI, degWalks = walks / nWalks * 180.0 / M_PI;
   BOOST_TEST_MESSAGE("test subjects: " << clips << " clips, " << nAll << " poses, mean per-joint error " << deg << " deg; subjects 7, 13: "
                                        << degWalks << " deg");
-  // Issue 5's bound holds on its test subjects (7, 13). Subject 14 joined the test split for the
-  // held-out sitting (mocap_corpus.h); its 14_06 (stretches, jumping jacks, squats) holds poses no
-  // training subject shows, so the whole test set gets a looser bound — see models/README.md.
+  // Issue 5's bound, on all test subjects (7, 13 and 14, whose 14_06 stretches and squats no
+  // training subject shows): 5.49 deg with the committed encoder (fine-tuned with the decoder
+  // frozen, models/README.md), 6.20 deg before.
   BOOST_TEST(degWalks <= 6.0);
-  BOOST_TEST(deg <= 7.0);
+  BOOST_TEST(deg <= 6.0);
 }
 
 BOOST_AUTO_TEST_CASE(committed_weights_sample_plausible_poses) {
