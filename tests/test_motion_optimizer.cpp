@@ -241,14 +241,16 @@ BOOST_AUTO_TEST_CASE(seated_body_settles_onto_the_seat_with_gluteus_contact) {
     }
     return g;
   };
-  pb.contactParts.assign(F, kContactFeet);  // feet only: nothing pulls the gluteus to the seat
-  MotionOptimizerResult feet = optimizeMotion(pb);
+  // No contact part: nothing pulls the body to the seat. (Feet only is no baseline here: the soles'
+  // nearest scene point is the seat block itself, whose front face the hanging shins reach.)
+  pb.contactParts.assign(F, 0u);
+  MotionOptimizerResult none = optimizeMotion(pb);
   pb.contactParts.assign(F, kContactSeated);
   MotionOptimizerResult seated = optimizeMotion(pb);
   BOOST_TEST_MESSAGE("gluteus gap above the seat: 0.06 -> " << gap(seated.bodies) << " (seated parts), "
-                                                            << gap(feet.bodies) << " (feet only)");
+                                                            << gap(none.bodies) << " (no contact part)");
   BOOST_TEST(std::abs(gap(seated.bodies)) < 0.025);
-  BOOST_TEST(gap(seated.bodies) < gap(feet.bodies) - 0.02);
+  BOOST_TEST(gap(seated.bodies) < gap(none.bodies) - 0.02);
 }
 
 BOOST_AUTO_TEST_CASE(anchors_and_contact_selection) {
