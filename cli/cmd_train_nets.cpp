@@ -523,6 +523,9 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   j["trained"] = results;
   j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (kind == "all") {
+    // OUT becomes a complete models folder (eval recon and synthesize --models read the prior there)
+    const std::string outPrior = o.out + "/pose_prior.safetensors";
+    if (!fs::exists(outPrior)) fs::copy_file(prior, outPrior);
     std::fprintf(stderr, "train all: evaluating on the test subjects\n");
     std::vector<std::string> ev = {"--data", o.data, "--models", o.out, "--out", o.out + "/logs"};
     if (o.limit > 0) ev.insert(ev.end(), {"--limit", std::to_string(o.limit)});
