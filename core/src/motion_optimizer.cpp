@@ -26,7 +26,6 @@ constexpr int kLeftAnkle = 7, kRightAnkle = 8;
 constexpr float kColScale = 100.f;  // E_col: summed depth per 100 sample vertices
 constexpr float kColSoft = 0.005f;  // m: quadratic zone of the penetration penalty
 constexpr float kL1Delta = 1e-3f;    // Charbonnier width of E_input
-constexpr float kPriorSlope = 0.2f;  // PosePrior's LeakyReLU (pose_prior.h)
 constexpr const char* kPartNames[kContactPartCount] = {"left_foot_sole", "right_foot_sole", "gluteus", "back",
                                                        "thighs", "left_hand", "right_hand"};
 
@@ -54,15 +53,6 @@ class Engine {
     handGradient_ = opt.hands;
     F_ = int(pb.frames.size());
     buildLayout();
-    const nn::ParamStore& ps = pb.prior->params();
-    for (int k = 0; k < 3; ++k) {
-      const std::string n = "pose_prior.dec" + std::to_string(k + 1);
-      const nn::Parameter *w = ps.find(n + ".weight"), *b = ps.find(n + ".bias");
-      if (!w || !b) throw Error("optimizeMotion: pose prior lacks " + n);
-      decW_[k] = w->value;
-      decB_[k] = b->value;
-    }
-    checkDecoder();
     beta_ = Tensor(Shape{1, kBetas});
     for (int k = 0; k < kBetas; ++k) beta_.ptr()[k] = pb.beta[k];
     T_.value = Tensor(Shape{F_, 3});
@@ -112,21 +102,6 @@ class Engine {
   std::vector<MotionFrame> current() const { return framesOf(T_.value, R_.value, Z_.value, H_.value); }
   std::vector<MotionFrame> gradients() const { return framesOf(T_.grad, R_.grad, Z_.grad, H_.grad); }
 
-  /// The decoder of forward() (constant weights) must match PosePrior::decode; checked on one
-  /// row so an architecture change there fails loudly instead of optimizing another pose.
-  void checkDecoder() {
-    nn::Tape t;
-    Tensor z(Shape{1, kPoseLatent});
-    for (int k = 0; k < kPoseLatent; ++k) z.ptr()[k] = pb_.frames[0].p[k];
-    Var ref = pb_.prior->decode(t, t.constant(z)), x = t.constant(z);
-    for (int k = 0; k < 3; ++k) {
-      x = nn::linear(x, t.constant(decW_[k]), t.constant(decB_[k]));
-      if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
-    }
-    if (x.shape() != ref.shape() || !((x.value().data - ref.value().data).cwiseAbs().maxCoeff() <= 1e-4f))
-      throw Error("optimizeMotion: the pose prior's decoder is not the 3-layer LeakyReLU(0.2) MLP this optimizer mirrors");
-  }
-
   MotionOptimizerProfile prof;
   using Clock = std::chrono::steady_clock;
   static double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -137,12 +112,7 @@ class Engine {
   void forwardDecoder() {
     auto t0 = Clock::now();
     decTape_.clear();
-    Var x = decTape_.param(Z_);
-    for (int k = 0; k < 3; ++k) {
-      x = nn::linear(x, decTape_.constantRef(decW_[k]), decTape_.constantRef(decB_[k]));
-      if (k < 2) x = nn::leakyRelu(x, kPriorSlope);
-    }
-    pose6_ = x;
+    pose6_ = pb_.prior->decodeFrozen(decTape_, decTape_.param(Z_));
     prof.decoder += since(t0);
   }
   /// Poses frames [a, a + n) (decoded poses from forwardDecoder) onto a fresh tape (values in
@@ -634,7 +604,7 @@ class Engine {
   std::vector<int> sample_;
   std::array<std::vector<int>, kContactPartCount> part_;
   std::shared_ptr<BodyOpContext> ctx_;
-  Tensor decW_[3], decB_[3], beta_;
+  Tensor beta_;
   nn::Parameter T_, R_, Z_, H_;
   std::vector<MotionFrame> input_;
   std::vector<char> anchored_;

@@ -43,6 +43,15 @@ nn::Var PosePrior::decode(nn::Tape& t, nn::Var z) const {
   return dec3_(t, h);
 }
 
+nn::Var PosePrior::decodeFrozen(nn::Tape& t, nn::Var z) const {
+  auto layer = [&](const nn::Linear& l, nn::Var x) {
+    return nn::linear(x, t.constantRef(l.weight->value), t.constantRef(l.bias->value));
+  };
+  nn::Var h = nn::leakyRelu(layer(dec1_, z), kSlope);
+  h = nn::leakyRelu(layer(dec2_, h), kSlope);
+  return layer(dec3_, h);
+}
+
 Eigen::Matrix<float, kPoseLatent, 1> PosePrior::encodeMean(const Eigen::Matrix<float, kPoseDim, 1>& pose) const {
   nn::Tape t;
   nn::Tensor x(nn::Shape{1, kPoseDim});

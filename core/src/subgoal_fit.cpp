@@ -113,25 +113,11 @@ SubgoalFitResult fitSubgoalBodies(const BodyModel& model, const PosePrior& prior
       T.value.ptr()[size_t(b) * 3 + 2] += g.z - ws.joints(0, 2);
     }
   }
-  const nn::ParamStore& ps = prior.params();
-  const Tensor* decW[3];
-  const Tensor* decB[3];
-  for (int k = 0; k < 3; ++k) {
-    const std::string n = "pose_prior.dec" + std::to_string(k + 1);
-    const nn::Parameter *w = ps.find(n + ".weight"), *bias = ps.find(n + ".bias");
-    check(w && bias, "pose prior lacks " + n);
-    decW[k] = &w->value, decB[k] = &bias->value;
-  }
-
   nn::Tape tape;
   // posed subset vertices [B, V, 3] on the tape from t and latent z
   auto pose = [&](Var t, Var z) {
-    Var x = z;
-    for (int k = 0; k < 3; ++k) {
-      x = nn::linear(x, tape.constantRef(*decW[k]), tape.constantRef(*decB[k]));
-      if (k < 2) x = nn::leakyRelu(x, 0.2f);
-    }
-    return bodyPoints(tape, ctx, t, tape.constantRef(R), x, tape.constantRef(H), tape.constantRef(betas)).vertices;
+    return bodyPoints(tape, ctx, t, tape.constantRef(R), prior.decodeFrozen(tape, z), tape.constantRef(H),
+                      tape.constantRef(betas)).vertices;
   };
 
   // 1. placement: vertical sphere tracing of the support vertices onto the scene

@@ -34,6 +34,10 @@ class PosePrior {
   void encode(nn::Tape& t, nn::Var x, nn::Var& mu, nn::Var& logvar) const;
   /// z [B, 32] → raw 6D [B, 126].
   nn::Var decode(nn::Tape& t, nn::Var z) const;
+  /// The same decoder with its weights read in place as constants (Tape::constantRef): gradients
+  /// reach z only, nothing accumulates in the prior's parameters (so a const prior shared by
+  /// several optimizations stays untouched). The prior must outlive the tape's backward pass.
+  nn::Var decodeFrozen(nn::Tape& t, nn::Var z) const;
 
   // --- one pose at a time (allocation per call; for data preparation and tools)
   /// Latent mean of a 126-d 6D pose.
