@@ -84,6 +84,23 @@ BOOST_AUTO_TEST_CASE(decoder_gradient_matches_finite_differences) {
   BOOST_TEST(std::sqrt(num / den) < 1e-2);  // piecewise-linear (LeakyReLU) net: FD exact between kinks
 }
 
+BOOST_AUTO_TEST_CASE(frozen_decoder_equals_decode_and_leaves_the_weights_without_gradient) {
+  PosePrior pp(3);
+  nn::Rng rng(7);
+  nn::Tensor z(nn::Shape{4, kPoseLatent}), G(nn::Shape{4, kPoseDim});
+  rng.fillNormal(z);
+  rng.fillNormal(G);
+  nn::Tape a, b;
+  nn::Var za = a.input(z), zb = b.input(z);
+  nn::Var ya = pp.decode(a, za), yb = pp.decodeFrozen(b, zb);
+  BOOST_TEST((ya.value().data.array() == yb.value().data.array()).all());
+  pp.params().zeroGrad();
+  b.backward(nn::sum(nn::mul(yb, b.constant(G))));
+  for (const nn::Parameter* q : pp.params().all()) BOOST_TEST(q->grad.data.cwiseAbs().maxCoeff() == 0.f, q->name);
+  a.backward(nn::sum(nn::mul(ya, a.constant(G))));
+  BOOST_TEST((a.grad(za).data - b.grad(zb).data).cwiseAbs().maxCoeff() < 1e-6f);
+}
+
 BOOST_AUTO_TEST_CASE(committed_weights_reconstruct_test_subjects) {
   BOOST_REQUIRE_MESSAGE(std::filesystem::exists(weights()), "missing " << weights());
   PosePrior pp;
