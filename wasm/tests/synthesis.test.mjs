@@ -109,7 +109,7 @@ test('full default synthesis in a generated room, compared with the native CLI',
   // measured 1.9 mm against the x86-64-v3 (FMA) native build since the pivot foot is labelled once,
   // from the networks' motion (27 mm when stage 2 relabelled it from stage 1's result, where a few
   // frames sit at the threshold); 71 mm before the optimizer's energies were made continuous. With
-  // session 6's route / pose weights 9.5 mm, all of it in a burst at frames 89-95 (a right-hand
+  // session 6's route / pose weights 9.5 mm, all of it in a burst at frames 89-95 (scripts/wasm_native_diff.mjs prints it per frame; a right-hand
   // joint; body joints 7 mm there, <= 1.8 mm elsewhere): natively too, a 1e-6 m change of the input
   // moves frame 94 by up to 4.7 mm (scripts/probe_optimizer_sensitivity.cpp), mostly through the
   // contact term (without it 0.7 mm) — so the bound is 2 cm, still far below a chaotic optimizer's.
