@@ -49,6 +49,15 @@ endif()
 if(NOT EMSCRIPTEN)
   add_compile_options(-fno-math-errno)
 endif()
+# No a·b + c → fma contraction (GCC's default with -march=x86-64-v3): WebAssembly has no fused
+# multiply-add, and the native CLI and the wasm module must round every product the same way to
+# give the same motion bit for bit (with nn_gemm.cpp's fixed-order kernels and portable_math.h).
+add_compile_options(-ffp-contract=off)
+# Eigen scalar everywhere: its vectorized reductions (sum, dot, norm, 4×4 products) and
+# transcendental packets sum and round differently from its scalar code, which is all Eigen has in
+# WebAssembly. The heavy products go through nn_gemm.cpp's kernels (AVX natively) instead; the
+# cost natively is ~7 % of a synthesis (longmotion bench). See wasm/README.md, "Same bits".
+add_compile_definitions(EIGEN_DONT_VECTORIZE)
 
 # ---------------------------------------------------------------- dependencies
 # Native: Debian packages through their CMake configs. Emscripten: find_package

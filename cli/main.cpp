@@ -1,12 +1,14 @@
 // longmotion — command-line entry point. Each subcommand is one function in its own cli/cmd_*.cpp;
 // this file only dispatches and turns lm::Error into one line and exit code 2.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
 #include <vector>
 
 #include "cli.h"
+#include "longmotion/trace.h"
 
 namespace lm::cli {
 // inspect subjects
@@ -142,6 +144,7 @@ int main(int argc, char** argv) {
   }
 #endif
   std::vector<std::string> args(argv + 1, argv + argc);
+  if (const char* tr = std::getenv("LONGMOTION_TRACE"); tr && *tr && std::string(tr) != "0") lm::setTraceEnabled(true);
   if (args.empty()) { usage(); return 2; }
   if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") { usage(); return 0; }
   if (args[0] == "--version") { std::printf("%s\n", LONGMOTION_VERSION); return 0; }

@@ -3,7 +3,7 @@
 // z = 0 (the prior mean), z ~ N(0, I), and z = the encoder's μ of the ground-truth body (the
 // posterior) — and prints the mean height of the lowest gluteus vertex above the seat top and the
 // mean pelvis t_y, next to the ground truth's. Not part of the build; from the repo root:
-//   g++ -O1 -march=x86-64-v3 -std=c++17 -I core/include -I/usr/include/eigen3 \
+//   g++ -O1 -march=x86-64-v3 -ffp-contract=off -DEIGEN_DONT_VECTORIZE -std=c++17 -I core/include -I/usr/include/eigen3 \
 //       scripts/probe_cvae_seated.cpp build/liblongmotion_core.a -lpthread -o /tmp/probe_cvae
 //   /tmp/probe_cvae DATASET MODELS_DIR   (the dataset built on MODELS_DIR/pose_prior.safetensors)
 #include <algorithm>

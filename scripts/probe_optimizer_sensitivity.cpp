@@ -2,7 +2,7 @@
 // optimizes the default 6 s request's motion (room 7, 0.5,4.63 -> 2.9,1.0, seed 1), then again with
 // every frame's root moved by a uniform ±EPS, and prints the largest joint difference, CPU time and
 // the optimizer's phase profile. Not part of the build; from the repo root after the native build:
-//   g++ -O2 -march=x86-64-v3 -std=c++17 -I core/include -I/usr/include/eigen3 \
+//   g++ -O2 -march=x86-64-v3 -ffp-contract=off -DEIGEN_DONT_VECTORIZE -std=c++17 -I core/include -I/usr/include/eigen3 \
 //       scripts/probe_optimizer_sensitivity.cpp build/liblongmotion_core.a -lpthread -o /tmp/probe
 //   /tmp/probe REPS [EPS]        (env: MODELS (weights folder, default models) NOCOL NOCONT NOFOOT NOINPUT NOPRIOR HANDS IT1 IT2 LR SAMPLE PART REFRESH PIVOTONCE HIST PROF)
 #include "longmotion/synthesizer.h"

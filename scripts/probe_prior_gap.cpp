@@ -2,7 +2,7 @@
 // of the test clips, the mean per-joint rotation error of decode(encode(x)) (the encoder's μ), then
 // of decode(z) with z optimized per pose (Adam from μ, rotation-matrix MSE, 300 steps). Not part of
 // the build; from the repo root after the native build:
-//   g++ -O2 -march=x86-64-v3 -std=c++17 -I core/include -I/usr/include/eigen3 \
+//   g++ -O2 -march=x86-64-v3 -ffp-contract=off -DEIGEN_DONT_VECTORIZE -std=c++17 -I core/include -I/usr/include/eigen3 \
 //       scripts/probe_prior_gap.cpp build/liblongmotion_core.a -lpthread -o /tmp/probe_gap
 //   /tmp/probe_gap [PRIOR.safetensors]      (env ONLYENC=1: the encoder's error only; data ../shared/data)
 #include <cstdio>

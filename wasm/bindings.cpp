@@ -7,6 +7,7 @@
 
 #include "longmotion/body_model.h"
 #include "longmotion/mannequin.h"
+#include "longmotion/trace.h"
 
 using namespace emscripten;
 
@@ -79,4 +80,5 @@ val poseBodySafe(val params) { return safeCall(poseBody, params); }
 EMSCRIPTEN_BINDINGS(longmotion) {
   function("bodyInfo", &bodyInfo);
   function("poseBody", &poseBodySafe);
+  function("setTrace", &lm::setTraceEnabled);
 }

@@ -26,6 +26,10 @@ export interface CreateOptions {
   modelsUrl?: string | URL;
   /** URL of longmotion.mjs (default ./dist/longmotion.mjs, then ../build-wasm/wasm/longmotion.mjs). */
   moduleUrl?: string | URL;
+  /** Print one checksum line per synthesis stage to stderr / console.warn ("trace <stage> n=… fnv=…"),
+   *  the same lines as the CLI with LONGMOTION_TRACE=1: the first line that differs between two
+   *  builds names the stage that diverged. Default false. */
+  trace?: boolean;
 }
 
 /** Thrown for every error; message = what the CLI prints after "longmotion: error: ". */

@@ -139,6 +139,7 @@ export async function create(options = {}) {
     ({ weights, source } = await defaultWeights(options));
   }
   const mod = await factory(init);
+  if (options.trace) mod.setTrace(true); // per-stage checksums on stderr (core/include/longmotion/trace.h)
   const m = unwrap(mod.createModels(weights.prior, weights.route, weights.pose, weights.cvae, source));
   return new LongMotion(mod, m.id, source, url);
 }

@@ -1,5 +1,6 @@
 // The procedural default body (see mannequin.h for the contract and design choices).
 #include "longmotion/mannequin.h"
+#include "longmotion/portable_math.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -289,8 +290,11 @@ RawMesh marchingTetrahedra(const Body& body, float h) {
           if (ni == 1 || no == 1) {
             const int lone = ni == 1 ? in[0] : out[0];
             const int* others = ni == 1 ? out : in;
-            emit(vertexOn(t[lone], t[others[0]]), vertexOn(t[lone], t[others[1]]),
-                 vertexOn(t[lone], t[others[2]]), outward);
+            // vertices created last-to-first, in sequence: the order of evaluating a call's
+            // arguments is unspecified (GCC and clang differ, which renumbered the mesh in wasm)
+            const int v2 = vertexOn(t[lone], t[others[2]]), v1 = vertexOn(t[lone], t[others[1]]),
+                      v0 = vertexOn(t[lone], t[others[0]]);
+            emit(v0, v1, v2, outward);
           } else {
             const int a = in[0], b = in[1], c = out[0], d = out[1];
             const int ac = vertexOn(t[a], t[c]), ad = vertexOn(t[a], t[d]);
@@ -464,7 +468,7 @@ BodyModel buildMannequin() {
       const bool near = skeletonDistance(dj, j) <= 1 || (handOf(dj) != 0 && handOf(dj) == handOf(j));
       if (!near) continue;
       const float e = (d[p] - d[best]) / 0.012f;
-      if (e < 6.0f) W(v, j) += std::exp(-e * e);
+      if (e < 6.0f) W(v, j) += pm::exp(-e * e);
     }
   }
   for (int it = 0; it < 4; ++it) {  // Laplacian smoothing of the weight field

@@ -1,6 +1,7 @@
 // Evaluation metrics (see metrics.h for the contracts, docs/metrics.md for the definitions).
 // Sums are accumulated in double.
 #include "longmotion/metrics.h"
+#include "longmotion/portable_math.h"
 
 #include <algorithm>
 #include <cmath>
@@ -148,7 +149,7 @@ SceneScores sceneScores(const SceneSDF& sdf, const PointSeq& vertices, float con
 }
 
 namespace {
-double skateWeight(double h, double H) { return 2.0 - std::pow(2.0, std::clamp(h / H, 0.0, 1.0)); }
+double skateWeight(double h, double H) { return 2.0 - pm::pow(2.0, std::clamp(h / H, 0.0, 1.0)); }
 
 void checkSkate(const char* metric, float fps, float floorY, float H) {
   checkFps(metric, fps);

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "longmotion/networks.h"
+#include "longmotion/portable_math.h"
 #include "longmotion/nn/ops.h"
 #include "longmotion/nn/safetensors.h"
 
@@ -107,7 +108,7 @@ nn::Tensor timeFeatures(int batch) {
     for (int k = 0; k < kSegT; ++k) {
       const float s = float(k + 1) / float(kSegT + 1);
       float* p = f.ptr() + (size_t(b) * kSegT + k) * 3;
-      p[0] = s, p[1] = std::sin(3.14159265f * s), p[2] = std::cos(3.14159265f * s);
+      p[0] = s, p[1] = pm::sin(3.14159265f * s), p[2] = pm::cos(3.14159265f * s);
     }
   return f;
 }

@@ -1,14 +1,13 @@
-// nn GEMM kernels for WebAssembly (see nn_internal.h). Eigen 3.4 has no wasm SIMD backend, so
-// in wasm its products run scalar; these use 128-bit vectors (clang vector extensions →
-// simd128) for the three products inference and the MotionOptimizer need. Every output element
-// accumulates its k terms in a fixed order, independent of blocking.
+// nn GEMM kernels (see nn_internal.h), one source for every target: GCC / clang vector
+// extensions → SSE / AVX natively, simd128 in WebAssembly. Every output element accumulates its k
+// terms in one fixed order, independent of blocking and of the vector width, so the native CLI and
+// the wasm module compute bit-identical products (Eigen's blocked GEMM sums in an order that
+// depends on cache sizes and packet width, and Eigen has no wasm SIMD backend).
 #include "nn_internal.h"
 
 #include <algorithm>
 
 namespace lm::nn::detail {
-
-#if defined(__wasm_simd128__)
 
 namespace {
 typedef float v4 __attribute__((vector_size(16), aligned(4)));  // unaligned loads/stores allowed
@@ -20,55 +19,81 @@ inline float hsum(v4 v) { return (v[0] + v[1]) + (v[2] + v[3]); }
 
 bool gemmAvailable() { return true; }
 
-// C[M×N] (+)= A[M×K] · B[K×N], all row-major with the given leading dimensions.
-void gemmNN(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc) {
-  const int N8 = N & ~7;
+namespace {
+// The NN / TN kernel, generic in the vector type V of W floats: 4 rows × 2W columns per block,
+// each C element = (Σ_k in order, from 0) + C. The per-element order does not depend on W, so the
+// native build can use 256-bit vectors where wasm has 128-bit ones and still match it bit for bit.
+// AT: element (i, k) of the left factor is A[k·lda + i] (Aᵀ·B) instead of A[i·lda + k].
+template <class V, int W, bool AT>
+void gemmRows(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc) {
+  auto a = [&](int i, int k) { return AT ? A[std::size_t(k) * lda + i] : A[std::size_t(i) * lda + k]; };
+  auto ld = [](const float* p) {
+    V v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+  };
+  auto st = [](float* p, V v) { __builtin_memcpy(p, &v, sizeof v); };
+  const int NB = N - N % (2 * W);
   int i = 0;
   for (; i + 4 <= M; i += 4) {
-    const float *a0 = A + std::size_t(i) * lda, *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
     float *c0 = C + std::size_t(i) * ldc, *c1 = c0 + ldc, *c2 = c1 + ldc, *c3 = c2 + ldc;
-    for (int j = 0; j < N8; j += 8) {
-      v4 s00 = splat(0), s01 = splat(0), s10 = splat(0), s11 = splat(0), s20 = splat(0), s21 = splat(0), s30 = splat(0),
-         s31 = splat(0);
+    for (int j = 0; j < NB; j += 2 * W) {
+      V s00 = {}, s01 = {}, s10 = {}, s11 = {}, s20 = {}, s21 = {}, s30 = {}, s31 = {};
       const float* b = B + j;
       for (int k = 0; k < K; ++k, b += ldb) {
-        const v4 b0 = load(b), b1 = load(b + 4);
-        const v4 x0 = splat(a0[k]), x1 = splat(a1[k]), x2 = splat(a2[k]), x3 = splat(a3[k]);
+        const V b0 = ld(b), b1 = ld(b + W);
+        const float x0 = a(i, k), x1 = a(i + 1, k), x2 = a(i + 2, k), x3 = a(i + 3, k);
         s00 += x0 * b0, s01 += x0 * b1, s10 += x1 * b0, s11 += x1 * b1;
         s20 += x2 * b0, s21 += x2 * b1, s30 += x3 * b0, s31 += x3 * b1;
       }
       if (acc) {
-        s00 += load(c0 + j), s01 += load(c0 + j + 4), s10 += load(c1 + j), s11 += load(c1 + j + 4);
-        s20 += load(c2 + j), s21 += load(c2 + j + 4), s30 += load(c3 + j), s31 += load(c3 + j + 4);
+        s00 += ld(c0 + j), s01 += ld(c0 + j + W), s10 += ld(c1 + j), s11 += ld(c1 + j + W);
+        s20 += ld(c2 + j), s21 += ld(c2 + j + W), s30 += ld(c3 + j), s31 += ld(c3 + j + W);
       }
-      store(c0 + j, s00), store(c0 + j + 4, s01), store(c1 + j, s10), store(c1 + j + 4, s11);
-      store(c2 + j, s20), store(c2 + j + 4, s21), store(c3 + j, s30), store(c3 + j + 4, s31);
+      st(c0 + j, s00), st(c0 + j + W, s01), st(c1 + j, s10), st(c1 + j + W, s11);
+      st(c2 + j, s20), st(c2 + j + W, s21), st(c3 + j, s30), st(c3 + j + W, s31);
     }
-    for (int j = N8; j < N; ++j)
-      for (int r = 0; r < 4; ++r) {
-        const float* a = A + std::size_t(i + r) * lda;
-        float s = 0;
-        for (int k = 0; k < K; ++k) s += a[k] * B[std::size_t(k) * ldb + j];
-        float& c = C[std::size_t(i + r) * ldc + j];
-        c = acc ? c + s : s;
-      }
   }
   for (; i < M; ++i) {
-    const float* a = A + std::size_t(i) * lda;
     float* c = C + std::size_t(i) * ldc;
-    for (int j = 0; j < N8; j += 8) {
-      v4 s0 = splat(0), s1 = splat(0);
+    for (int j = 0; j < NB; j += 2 * W) {
+      V s0 = {}, s1 = {};
       const float* b = B + j;
-      for (int k = 0; k < K; ++k, b += ldb) s0 += splat(a[k]) * load(b), s1 += splat(a[k]) * load(b + 4);
-      if (acc) s0 += load(c + j), s1 += load(c + j + 4);
-      store(c + j, s0), store(c + j + 4, s1);
-    }
-    for (int j = N8; j < N; ++j) {
-      float s = 0;
-      for (int k = 0; k < K; ++k) s += a[k] * B[std::size_t(k) * ldb + j];
-      c[j] = acc ? c[j] + s : s;
+      for (int k = 0; k < K; ++k, b += ldb) {
+        const float x = a(i, k);
+        s0 += x * ld(b), s1 += x * ld(b + W);
+      }
+      if (acc) s0 += ld(c + j), s1 += ld(c + j + W);
+      st(c + j, s0), st(c + j + W, s1);
     }
   }
+  // the last N mod 2W columns, element by element in the same order
+  for (int r = 0; r < M; ++r)
+    for (int j = NB; j < N; ++j) {
+      float s = 0;
+      for (int k = 0; k < K; ++k) s += a(r, k) * B[std::size_t(k) * ldb + j];
+      float& c = C[std::size_t(r) * ldc + j];
+      c = acc ? c + s : s;
+    }
+}
+
+#if defined(__AVX__)
+typedef float vWide __attribute__((vector_size(32)));
+constexpr int kWide = 8;
+#else
+typedef float vWide __attribute__((vector_size(16)));
+constexpr int kWide = 4;
+#endif
+}  // namespace
+
+// C[M×N] (+)= A[M×K] · B[K×N], all row-major with the given leading dimensions.
+void gemmNN(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc) {
+  gemmRows<vWide, kWide, false>(M, N, K, A, lda, B, ldb, C, ldc, acc);
+}
+
+// C[M×N] (+)= A[K×M]ᵀ · B[K×N] (the weight gradients of the training graph).
+void gemmTN(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc) {
+  gemmRows<vWide, kWide, true>(M, N, K, A, lda, B, ldb, C, ldc, acc);
 }
 
 // C[M×N] (+)= A[M×K] · B[N×K]ᵀ: dot products of contiguous rows, four rows of A at a time.
@@ -109,16 +134,5 @@ void gemmNT(int M, int N, int K, const float* A, int lda, const float* B, int ld
   }
 }
 
-#else
-
-bool gemmAvailable() { return false; }
-void gemmNN(int, int, int, const float*, int, const float*, int, float*, int, bool) {
-  throw Error("gemmNN: built without wasm SIMD (native builds use Eigen)");
-}
-void gemmNT(int, int, int, const float*, int, const float*, int, float*, int, bool) {
-  throw Error("gemmNT: built without wasm SIMD (native builds use Eigen)");
-}
-
-#endif
 
 }  // namespace lm::nn::detail

@@ -1,6 +1,7 @@
 // longmotion nn — internal: op codes and the per-file backward dispatchers (not installed API).
 #pragma once
 #include "longmotion/nn/ops.h"
+#include "longmotion/portable_math.h"
 
 namespace lm::nn::detail {
 
@@ -18,12 +19,14 @@ enum Op : int {
 bool backwardBasic(Tape& t, int id);
 bool backwardSpecial(Tape& t, int id);
 
-/// WebAssembly GEMM kernels (nn_gemm.cpp; native builds use Eigen, whose wasm path is scalar).
-/// Row-major operands with leading dimensions; acc: C += product, else C = product.
-/// gemmAvailable() is true only in wasm SIMD builds; the kernels throw elsewhere.
+/// GEMM kernels with a fixed summation order on every target (nn_gemm.cpp): the forward products
+/// and the input gradients (what inference and the MotionOptimizer run) go through them, so native
+/// and wasm agree bit for bit. Row-major operands with leading dimensions; acc: C += product, else
+/// C = product. gemmAvailable() is always true (kept for the bench's Eigen comparison).
 bool gemmAvailable();
 void gemmNN(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc);  ///< A·B
 void gemmNT(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc);  ///< A·Bᵀ
+void gemmTN(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc, bool acc);  ///< Aᵀ·B, A is K×M
 
 /// Tape of the first valid var; throws "<what>: ..." if any is none or from another tape.
 Tape& tapeOf(const char* what, std::initializer_list<Var> vs);

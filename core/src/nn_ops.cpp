@@ -171,10 +171,10 @@ Var unary(int op, const char* name, Var a, float p = 0.f) {
     case kAddScalar: y = x + p; break;
     case kRelu: y = x.max(0.f); break;
     case kLeakyRelu: leakyMul(X.ptr(), X.ptr(), n.value.ptr(), X.numel(), p, false); break;
-    case kTanh: y = x.tanh(); break;
-    case kSigmoid: y = 1.f / (1.f + (-x).exp()); break;
-    case kExp: y = x.exp(); break;
-    case kLog: y = x.log(); break;
+    case kTanh: y = x.unaryExpr([](float v) { return pm::tanh(v); }); break;
+    case kSigmoid: y = x.unaryExpr([](float v) { return pm::sigmoid(v); }); break;
+    case kExp: y = x.unaryExpr([](float v) { return pm::exp(v); }); break;
+    case kLog: y = x.unaryExpr([](float v) { return pm::log(v); }); break;
     case kSquare: y = x.square(); break;
     case kAbs: y = x.abs(); break;
     default: throw Error("unary: internal: bad op");
@@ -237,8 +237,7 @@ Var matmul(Var a, Var b) {
   Node& n = t.node(id);
   n.inputs = {a.id, b.id};
   const int M = int(A.data.rows()), K = int(A.data.cols()), N = int(B.data.cols());
-  if (gemmAvailable()) gemmNN(M, N, K, A.ptr(), K, B.ptr(), N, n.value.ptr(), N, false);  // wasm: SIMD kernel
-  else n.value.data.noalias() = A.data * B.data;
+  gemmNN(M, N, K, A.ptr(), K, B.ptr(), N, n.value.ptr(), N, false);  // fixed order: same bits native and wasm
   return Var{&t, id};
 }
 
@@ -259,8 +258,7 @@ Var linear(Var x, Var W, Var bias) {
   Node& n = t.node(id);
   n.inputs = {x.id, W.id, bias.valid() ? bias.id : -1};
   const int M = int(X.data.rows()), in = int(X.data.cols());
-  if (gemmAvailable()) gemmNT(M, out, in, X.ptr(), in, Wt.ptr(), in, n.value.ptr(), out, false);  // wasm: SIMD kernel
-  else n.value.data.noalias() = X.data * Wt.data.transpose();
+  gemmNT(M, out, in, X.ptr(), in, Wt.ptr(), in, n.value.ptr(), out, false);  // fixed order: same bits native and wasm
   if (bias.valid()) {
     Eigen::Map<const Eigen::RowVectorXf> bv(t.val(bias.id).ptr(), out);
     n.value.data.rowwise() += bv;
@@ -411,13 +409,14 @@ bool backwardBasic(Tape& t, int id) {
       if (t.needsGrad(a)) {
         Mat& G = t.gradOut(a, as).data;
         const Mat& Bm = t.val(b).data;
-        if (gemmAvailable())
-          gemmNT(int(dY.data.rows()), int(Bm.rows()), int(Bm.cols()), dY.data.data(), int(Bm.cols()), Bm.data(), int(Bm.cols()),
-                 G.data(), int(Bm.rows()), !as);
-        else if (as) G.noalias() = dY.data * Bm.transpose();
-        else G.noalias() += dY.data * Bm.transpose();
+        gemmNT(int(dY.data.rows()), int(Bm.rows()), int(Bm.cols()), dY.data.data(), int(Bm.cols()), Bm.data(), int(Bm.cols()),
+               G.data(), int(Bm.rows()), !as);
       }
-      if (t.needsGrad(b)) t.gradAcc(b).data.noalias() += t.val(a).data.transpose() * dY.data;
+      if (t.needsGrad(b)) {
+        const Mat& Am = t.val(a).data;
+        gemmTN(int(Am.cols()), int(dY.data.cols()), int(Am.rows()), Am.data(), int(Am.cols()), dY.data.data(), int(dY.data.cols()),
+               t.gradAcc(b).data.data(), int(dY.data.cols()), true);
+      }
       return true;
     }
     case kLinear: {
@@ -426,13 +425,14 @@ bool backwardBasic(Tape& t, int id) {
       if (t.needsGrad(x)) {
         Mat& G = t.gradOut(x, as).data;
         const Mat& Wm = t.val(W).data;
-        if (gemmAvailable())
-          gemmNN(int(dY.data.rows()), int(Wm.cols()), int(Wm.rows()), dY.data.data(), int(Wm.rows()), Wm.data(), int(Wm.cols()),
-                 G.data(), int(Wm.cols()), !as);
-        else if (as) G.noalias() = dY.data * Wm;
-        else G.noalias() += dY.data * Wm;
+        gemmNN(int(dY.data.rows()), int(Wm.cols()), int(Wm.rows()), dY.data.data(), int(Wm.rows()), Wm.data(), int(Wm.cols()),
+               G.data(), int(Wm.cols()), !as);
       }
-      if (t.needsGrad(W)) t.gradAcc(W).data.noalias() += dY.data.transpose() * t.val(x).data;
+      if (t.needsGrad(W)) {
+        const Mat& Xm = t.val(x).data;
+        gemmTN(int(dY.data.cols()), int(Xm.cols()), int(Xm.rows()), dY.data.data(), int(dY.data.cols()), Xm.data(), int(Xm.cols()),
+               t.gradAcc(W).data.data(), int(Xm.cols()), true);
+      }
       if (b >= 0 && t.needsGrad(b)) {
         Eigen::Map<Eigen::RowVectorXf> db(t.gradAcc(b).ptr(), dY.data.cols());
         db += dY.data.colwise().sum();

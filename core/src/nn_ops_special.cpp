@@ -6,6 +6,11 @@
 
 namespace lm::nn {
 
+namespace {
+// exp with the same bits natively and in wasm (portable_math.h)
+float portableExp(float v) { return pm::exp(v); }
+}  // namespace
+
 using namespace detail;
 
 Var maxOverPoints(Var x) {
@@ -94,7 +99,7 @@ Var klDiagGaussian(Var mu, Var logvar) {
   auto m = M.data.array();
   auto l = L.data.array();
   Eigen::Map<Eigen::VectorXf> y(n.value.ptr(), M.data.rows());
-  y = (-0.5f * (1.f + l - m.square() - l.exp())).rowwise().sum().matrix();
+  y = (-0.5f * (1.f + l - m.square() - l.unaryExpr(&portableExp))).rowwise().sum().matrix();
   return Var{&t, id};
 }
 
@@ -110,7 +115,7 @@ Var reparameterize(Var mu, Var logvar, Rng& rng) {
   n.aux.resize(M.data.rows(), M.data.cols());
   float* e = n.aux.data();
   for (int64_t i = 0, k = M.numel(); i < k; ++i) e[i] = rng.normal();
-  n.value.data.array() = M.data.array() + (0.5f * L.data.array()).exp() * n.aux.array();
+  n.value.data.array() = M.data.array() + (0.5f * L.data.array()).unaryExpr(&portableExp) * n.aux.array();
   return Var{&t, id};
 }
 
@@ -168,14 +173,14 @@ bool backwardSpecial(Tape& t, int id) {
       Eigen::Map<const Eigen::VectorXf> dy(dY.ptr(), t.val(m).data.rows());
       if (t.needsGrad(m)) t.gradAcc(m).data.array() += t.val(m).data.array().colwise() * dy.array();
       if (t.needsGrad(l))
-        t.gradAcc(l).data.array() += (0.5f * (t.val(l).data.array().exp() - 1.f)).colwise() * dy.array();
+        t.gradAcc(l).data.array() += (0.5f * (t.val(l).data.array().unaryExpr(&portableExp) - 1.f)).colwise() * dy.array();
       return true;
     }
     case kReparam: {
       int m = n.inputs[0], l = n.inputs[1];
       if (t.needsGrad(m)) t.gradAcc(m).data += dY.data;
       if (t.needsGrad(l))
-        t.gradAcc(l).data.array() += dY.data.array() * 0.5f * (0.5f * t.val(l).data.array()).exp() * n.aux.array();
+        t.gradAcc(l).data.array() += dY.data.array() * 0.5f * (0.5f * t.val(l).data.array()).unaryExpr(&portableExp) * n.aux.array();
       return true;
     }
     default: return false;

@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "longmotion/nn/optim.h"
+#include "longmotion/portable_math.h"
 
 namespace lm::nn {
 
@@ -21,8 +22,8 @@ void Adam::step() {
   ++t_;
   if (schedule) opt_.lr = schedule(t_, baseLr_);
   const float b1 = opt_.beta1, b2 = opt_.beta2, lr = opt_.lr, wd = opt_.weightDecay;
-  const float bc1 = 1.f - float(std::pow(double(b1), t_));
-  const float bc2 = 1.f - float(std::pow(double(b2), t_));
+  const float bc1 = 1.f - float(pm::powInt(double(b1), t_));
+  const float bc2 = 1.f - float(pm::powInt(double(b2), t_));
   const float stepSize = lr / bc1, sqrtBc2 = std::sqrt(bc2);
   for (size_t k = 0; k < params_.size(); ++k) {
     Parameter& p = *params_[k];

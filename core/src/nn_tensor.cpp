@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "longmotion/nn/tensor.h"
+#include "longmotion/portable_math.h"
 
 namespace lm::nn {
 
@@ -143,10 +144,10 @@ float Rng::normal() {
   // Box-Muller in double for accuracy; u1 in (0, 1].
   double u1 = (double(next() >> 11) + 1.0) * (1.0 / 9007199254740992.0);
   double u2 = double(next() >> 11) * (1.0 / 9007199254740992.0);
-  double r = std::sqrt(-2.0 * std::log(u1)), th = 6.283185307179586 * u2;
-  spare_ = float(r * std::sin(th));
+  double r = std::sqrt(-2.0 * pm::log(u1)), th = 6.283185307179586 * u2;
+  spare_ = float(r * pm::sin(th));
   haveSpare_ = true;
-  return float(r * std::cos(th));
+  return float(r * pm::cos(th));
 }
 
 void Rng::fillUniform(Tensor& t, float lo, float hi) {

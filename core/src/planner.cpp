@@ -1,6 +1,7 @@
 // Floor path planning: A* with a clearance cost on the walkable map, clearance-keeping
 // line-of-sight shortcuts, sub-goal placement, sit targets. Contracts in planner.h.
 #include "longmotion/planner.h"
+#include "longmotion/portable_math.h"
 
 #include <algorithm>
 #include <cmath>
@@ -214,7 +215,7 @@ FloorXZ pointAt(const std::vector<FloorXZ>& p, const std::vector<float>& cum, fl
   const float u = seg > 0 ? (at - cum[q - 1]) / seg : 0.f;
   return p[q - 1] + (p[q] - p[q - 1]) * u;
 }
-float headingOfDir(const FloorXZ& d) { return std::atan2(d.x(), d.y()) * kDeg; }
+float headingOfDir(const FloorXZ& d) { return pm::atan2(d.x(), d.y()) * kDeg; }
 }  // namespace
 
 std::vector<Subgoal> placeSubgoals(const PlannedPath& path, const SubgoalOptions& o) {
@@ -250,7 +251,7 @@ SitTarget sitTarget(const Affordance& seat, const WalkableMap& map, const SitOpt
   if (!(o.backFromFront >= 0) || !(o.approach >= 0) || !(o.maxApproach >= o.approach))
     throw Error("sit target: backFromFront and approach must be ≥ 0 and maxApproach ≥ approach");
   const float h = seat.headingDeg / kDeg;
-  const FloorXZ fwd(std::sin(h), std::cos(h)), side(std::cos(h), -std::sin(h));
+  const FloorXZ fwd(pm::sin(h), pm::cos(h)), side(pm::cos(h), -pm::sin(h));
   const FloorXZ front = c + fwd * seat.halfDepth;
   SitTarget t;
   t.seated = front - fwd * std::min(o.backFromFront, seat.halfDepth);

@@ -1,5 +1,6 @@
 // PosePrior (see pose_prior.h).
 #include "longmotion/pose_prior.h"
+#include "longmotion/portable_math.h"
 
 #include <cmath>
 
@@ -93,11 +94,11 @@ Eigen::Vector4d limbFlexionDeg(const Eigen::Matrix<float, kPoseDim, 1>& pose) {
   for (int s = 0; s < 2; ++s) {
     // knee: the shank (rest direction −y) bends backward (−z) — a positive rotation about +x
     const Vec3d d = R(4 + s) * Vec3d(0, -1, 0);
-    f[s] = std::atan2(-d.z(), -d.y()) * deg;
+    f[s] = pm::atan2(-d.z(), -d.y()) * deg;
     // elbow: the forearm (rest ±x in the T-pose) bends toward the front (+z)
     const double sx = s == 0 ? 1.0 : -1.0;
     const Vec3d e = R(18 + s) * Vec3d(sx, 0, 0);
-    f[2 + s] = std::atan2(e.z(), sx * e.x()) * deg;
+    f[2 + s] = pm::atan2(e.z(), sx * e.x()) * deg;
   }
   return f;
 }

@@ -1,6 +1,7 @@
 // RoomGenerator: seeded rooms, parametric or library furniture, non-overlapping placement with
 // connectivity-checked corridors. See room_generator.h.
 #include "longmotion/room_generator.h"
+#include "longmotion/portable_math.h"
 
 #include <algorithm>
 #include <cmath>
@@ -195,7 +196,7 @@ bool overlap(const Rect& a, const Rect& b, float gap = 0) {
 }
 /// World AABB of a local rectangle [lx0, lx1] × [lz0, lz1] rotated by heading h and moved to (px, pz).
 Rect worldRect(float lx0, float lx1, float lz0, float lz1, float h, float px, float pz) {
-  const float c = std::cos(h), s = std::sin(h);
+  const float c = pm::cos(h), s = pm::sin(h);
   Rect r{1e9f, 1e9f, -1e9f, -1e9f};
   for (float lx : {lx0, lx1})
     for (float lz : {lz0, lz1}) {
@@ -206,7 +207,7 @@ Rect worldRect(float lx0, float lx1, float lz0, float lz1, float h, float px, fl
   return r;
 }
 Vec3 localToWorld(const Vec3& l, float h, float px, float pz) {
-  const float c = std::cos(h), s = std::sin(h);
+  const float c = pm::cos(h), s = pm::sin(h);
   return Vec3(px + l.x() * c + l.z() * s, l.y(), pz - l.x() * s + l.z() * c);
 }
 

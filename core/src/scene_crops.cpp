@@ -1,5 +1,6 @@
 // Point crops in the canonical frame (see scene_crops.h).
 #include "longmotion/scene_crops.h"
+#include "longmotion/portable_math.h"
 
 #include <algorithm>
 #include <cmath>
@@ -21,11 +22,11 @@ Vec3 rotateToCanonical(const Vec3& p, const Vec3& o, float c, float s) {
 
 Vec3 toCanonical(const Vec3& p, const Vec3& o, float hDeg) {
   const float h = hDeg * kDeg;
-  return rotateToCanonical(p, o, std::cos(h), std::sin(h));
+  return rotateToCanonical(p, o, pm::cos(h), pm::sin(h));
 }
 
 Vec3 fromCanonical(const Vec3& q, const Vec3& o, float hDeg) {
-  const float h = hDeg * kDeg, c = std::cos(h), s = std::sin(h);
+  const float h = hDeg * kDeg, c = pm::cos(h), s = pm::sin(h);
   return o + Vec3(q.x() * c + q.z() * s, q.y(), -q.x() * s + q.z() * c);
 }
 
@@ -52,7 +53,7 @@ int cropPoints(const ContactIndex& index, const CropSpec& spec, std::uint64_t se
   ws.inside.clear();
   const Points& P = index.points();
   // toCanonical with its cos/sin computed once (the same floats: identical results)
-  const float h = spec.headingDeg * kDeg, ch = std::cos(h), sh = std::sin(h);
+  const float h = spec.headingDeg * kDeg, ch = pm::cos(h), sh = pm::sin(h);
   auto canon = [&](std::uint32_t i) { return rotateToCanonical(P.row(i).transpose(), spec.origin, ch, sh); };
   for (std::size_t w = 0; w < ws.marks.size(); ++w)
     for (std::uint64_t m = ws.marks[w]; m; m &= m - 1) {

@@ -17,6 +17,7 @@
 #include <tiny_gltf.h>
 
 #include "longmotion/scene.h"
+#include "longmotion/portable_math.h"
 
 namespace lm {
 
@@ -320,7 +321,7 @@ Scene loadGltf(const std::string& bytes, const std::string& src, bool binary, co
     // Heading: where the node's +Z points (after the up conversion), projected on the floor.
     Eigen::Vector3d z = mtx.topLeftCorner<3, 3>() * Eigen::Vector3d(0, 0, 1);
     if (opt.up == 'z') z = Eigen::Vector3d(z.x(), z.z(), -z.y());
-    float heading = std::hypot(z.x(), z.z()) > 1e-9 ? float(std::atan2(z.x(), z.z()) * 180.0 / M_PI) : 0.0f;
+    float heading = std::hypot(z.x(), z.z()) > 1e-9 ? float(pm::atan2(z.x(), z.z()) * 180.0 / M_PI) : 0.0f;
     std::string name = node.name.empty() ? "node" + std::to_string(r) : node.name;
     int obj = b.beginObject(name, heading);
     addGltfNode(model, r, Eigen::Matrix4d::Identity(), obj, b, src, 0);
@@ -653,7 +654,7 @@ void detectAffordances(const Scene& scene, SceneObject& obj, float floorY) {
   if ((!bed && !seat) || obj.triangleCount == 0) return;
   const float lo = floorY + (bed ? 0.20f : 0.25f), hi = floorY + (bed ? 0.90f : c == "stool" ? 0.95f : 0.75f);
   const float h = obj.headingDeg * float(M_PI) / 180.0f;
-  const float ch = std::cos(h), sh = std::sin(h);
+  const float ch = pm::cos(h), sh = pm::sin(h);
   // Local frame: local z = facing (sin h, cos h), local x = (cos h, −sin h).
   auto toLocal = [&](const Vec3& v) { return Eigen::Vector2f(v.x() * ch - v.z() * sh, v.x() * sh + v.z() * ch); };
   Eigen::Vector2f lmin(1e9f, 1e9f), lmax(-1e9f, -1e9f);

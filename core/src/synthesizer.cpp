@@ -1,6 +1,8 @@
 // LongTermSynthesizer: request → route → CVAE sub-goal bodies → RouteNet/PoseNet segments →
 // chained sequence → MotionOptimizer. Contract in synthesizer.h.
 #include "longmotion/synthesizer.h"
+#include "longmotion/portable_math.h"
+#include "longmotion/trace.h"
 
 #include <chrono>
 #include <cmath>
@@ -19,6 +21,19 @@ namespace {
 constexpr float kPi = 3.14159265358979f;
 constexpr float kRadPerDeg = kPi / 180.f;
 using Clock = std::chrono::steady_clock;
+// trace.h: the latent frames' bits (t, r, p, h of every frame)
+void traceFrames(const char* stage, const std::vector<MotionFrame>& mf) {
+  if (!traceEnabled()) return;
+  std::vector<float> v;
+  for (const MotionFrame& f : mf) {
+    v.insert(v.end(), f.t.data(), f.t.data() + 3);
+    v.insert(v.end(), f.r.data(), f.r.data() + 6);
+    v.insert(v.end(), f.p.data(), f.p.data() + f.p.size());
+    v.insert(v.end(), f.h.data(), f.h.data() + f.h.size());
+  }
+  trace(stage, v.data(), v.size());
+}
+
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::string readFile(const std::string& path) {
@@ -40,7 +55,7 @@ std::string xz(const Eigen::Vector2f& p) {
   return b;
 }
 float headingOfStep(const FloorXZ& a, const FloorXZ& b) {
-  return std::atan2(b.x() - a.x(), b.y() - a.y()) / kRadPerDeg;
+  return pm::atan2(b.x() - a.x(), b.y() - a.y()) / kRadPerDeg;
 }
 
 }  // namespace
@@ -225,6 +240,16 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     throw Error("request: the route needs " + std::to_string(S) + " segments (" + std::to_string(2 * S) +
                 " s), more than the limit of " + std::to_string(rq.maxSegments));
   res.seconds.plan = since(t0);
+  if (traceEnabled()) {
+    trace("body.template", body.vTemplate.data(), size_t(body.vTemplate.size()));
+    trace("body.skin_weights", body.skinWeights.data(), size_t(body.skinWeights.size()));
+    trace("body.shape_dirs", body.shapeDirs.data(), size_t(body.shapeDirs.size()));
+    trace("scene.sdf", ps.sdf.data(), ps.sdf.size());
+    trace("scene.contact_samples", ps.contacts.points().data(), size_t(ps.contacts.points().size()));
+    std::vector<float> g;
+    for (const auto& q : goals) g.insert(g.end(), {q.position.x(), q.position.y(), q.headingDeg});
+    trace("plan.subgoals", g.data(), g.size());
+  }
 
   // ---------------------------------------------------------------- sub-goal bodies (CVAE, best of K)
   report("sub-goal bodies", 0.05);
@@ -279,7 +304,9 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     }
   }
   nn::Rng rng(rq.seed);
+  trace("subgoals.crop_points", sb.points.ptr(), size_t(sb.points.numel()));
   const nn::Tensor samples = sampleSubgoalsTiled(*models.cvae, sb, K, rng);
+  trace("subgoals.cvae_samples", samples.ptr(), size_t(samples.numel()));
   const auto& soles = body.contactParts.at("left_foot_sole");
   const auto& soles2 = body.contactParts.at("right_foot_sole");
   const auto& glute = body.contactParts.at("gluteus");
@@ -338,6 +365,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
                                                  [&](nn::Tape& t, nn::Var p) { return sdfDistance(t, ps.sdf, p); });
     goalBodies.back() = Eigen::Map<const BodyVec>(fr.bodies.ptr());
   }
+  for (const BodyVec& g : goalBodies) trace("subgoals.body", g.data(), size_t(g.size()));
   res.seconds.subgoals = since(t1);
 
   // ---------------------------------------------------------------- segments (RouteNet + PoseNet)
@@ -379,7 +407,9 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
       dst[3 * q] = c.x(), dst[3 * q + 1] = c.y(), dst[3 * q + 2] = c.z();
     }
   }
+  trace("segments.points", seg.points.ptr(), size_t(seg.points.numel()));
   const nn::Tensor pred = method.predict(seg);
+  trace("segments.pred", pred.ptr(), size_t(pred.numel()));
   if (pred.shape != seg.interp.shape)
     throw Error("synthesize: segment method '" + method.name + "' returned shape " + pred.shape.str() + ", expected " +
                 seg.interp.shape.str());
@@ -430,6 +460,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   }
 
   // ---------------------------------------------------------------- optimization
+  traceFrames("motion.networks", mf);
   auto t3 = Clock::now();
   if (rq.optimize) {
     report("optimize", 0.25);
@@ -454,6 +485,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     res.history = std::move(o.history);
     res.optimizerProfile = o.profile;
     mf = std::move(o.frames);
+    traceFrames("motion.optimized", mf);
   }
   res.seconds.optimize = since(t3);
   res.motion.fps = 30.f;

@@ -1,5 +1,6 @@
 // Training sets of the learned stages from a dataset file; batching. Contract in training_data.h.
 #include "longmotion/training_data.h"
+#include "longmotion/portable_math.h"
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -171,7 +172,7 @@ void interpolateSegment(const BodyVec& a, const BodyVec& b, std::vector<BodyVec>
 }
 
 void cvaeCondition(float* out, float x, float z, float headingRad, BodyState state) {
-  out[0] = x, out[1] = z, out[2] = std::sin(headingRad), out[3] = std::cos(headingRad);
+  out[0] = x, out[1] = z, out[2] = pm::sin(headingRad), out[3] = pm::cos(headingRad);
   for (int k = 0; k < 4; ++k) out[4 + k] = int(state) == k ? 1.f : 0.f;
 }
 

@@ -3,12 +3,12 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync, mkdtempSync, existsSync } from 'node:fs';
-import { execFile } from 'node:child_process';
+import { execFile, spawnSync } from 'node:child_process';
 import path from 'node:path';
 import os from 'node:os';
 
 import { create } from '../index.mjs';
-import { root, cli, modelsDir, noWeights, defaultRoom, defaultRequest, defaultCliArgs } from './common.mjs';
+import { root, cli, modelsDir, noWeights, defaultRoom, defaultRequest, defaultCliArgs, shortRequest } from './common.mjs';
 
 let lm;
 before(async () => { if (!noWeights) lm = await create(); });
@@ -34,6 +34,20 @@ function jointDiff(nat, res, frames) {
   return maxErr;
 }
 const range = (n) => Array.from({ length: n }, (_, i) => i);
+
+// Parameters of the native motion JSON (numbers printed exactly, shortest round trip) against the
+// wasm result's, bit for bit: the number of floats that differ and the first one.
+function paramDiff(nat, res) {
+  let n = 0, first = null;
+  for (const [k, w] of [['t', 3], ['r', 6], ['pose', 126], ['hands', 24]])
+    for (let f = 0; f < res.frames; ++f)
+      for (let i = 0; i < w; ++i)
+        if (Math.fround(nat[k][f][i]) !== res.params[k][f * w + i]) {
+          ++n;
+          first ??= `${k}[${f}][${i}]: native ${nat[k][f][i]} wasm ${res.params[k][f * w + i]}`;
+        }
+  return { n, first };
+}
 
 test('full default synthesis in a generated room, compared with the native CLI', { skip: noWeights }, async (t) => {
   const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-wasm-'));
@@ -92,39 +106,30 @@ test('full default synthesis in a generated room, compared with the native CLI',
   assert.equal(doc.frames, F);
   assert.deepEqual(doc.subgoal_frames, res.subgoals.map((s) => s.frame));
 
-  // the native CLI on the same request and seed: same frames and sub-goal frames; the anchored
-  // sub-goal bodies within 1e-4 m. The optimized in-between frames are compared loosely: 70 Adam
-  // steps amplify the float-rounding differences of every evaluation (Eigen's SSE packets
-  // natively, scalar Eigen in wasm) — natively too, a 1e-6 m change of the input frames moves
-  // the optimized joints by ~1e-4 m, and wasm vs native differ by mm to cm (below) — so only the
-  // networks' motion (next test) matches within 1e-4 m frame by frame.
+  // the native CLI on the same request and seed: the same motion bit for bit. Both builds use
+  // one summation order for every product (nn_gemm.cpp), no FMA contraction, scalar Eigen and
+  // portable_math.h's elementary functions (wasm/README.md, "Same bits"); before that the
+  // optimizer's Adam steps amplified last-bit differences to 9.5 mm.
   const summary = JSON.parse(await native);
   const nat = JSON.parse(readFileSync(nativeJson, 'utf8'));
   assert.equal(nat.frames, F, 'same number of frames');
   assert.deepEqual(nat.subgoal_frames, doc.subgoal_frames);
-  const anchored = jointDiff(nat, res, doc.subgoal_frames);
-  assert.ok(anchored < 1e-4, `sub-goal bodies: max joint difference wasm vs native ${anchored} m`);
+  const pd = paramDiff(nat, res);
+  assert.equal(pd.n, 0, `${pd.n} parameters differ from the native CLI's, first ${pd.first} (LONGMOTION_TRACE=1 / create({ trace: true }) name the stage)`);
   const whole = jointDiff(nat, res, range(F));
-  t.diagnostic(`optimized motion: max joint difference wasm vs native ${whole.toFixed(4)} m (sub-goal bodies ${anchored.toExponential(2)} m)`);
-  // measured 1.9 mm against the x86-64-v3 (FMA) native build since the pivot foot is labelled once,
-  // from the networks' motion (27 mm when stage 2 relabelled it from stage 1's result, where a few
-  // frames sit at the threshold); 71 mm before the optimizer's energies were made continuous. With
-  // session 6's route / pose weights 9.5 mm, all of it in a burst at frames 89-95 (scripts/wasm_native_diff.mjs prints it per frame; a right-hand
-  // joint; body joints 7 mm there, <= 1.8 mm elsewhere): natively too, a 1e-6 m change of the input
-  // moves frame 94 by up to 4.7 mm (scripts/probe_optimizer_sensitivity.cpp), mostly through the
-  // contact term (without it 0.7 mm) — so the bound is 2 cm, still far below a chaotic optimizer's.
-  assert.ok(whole < 0.02, `optimized motion: max joint difference wasm vs native ${whole} m (a chaotic optimizer again?)`);
-  for (const k of ['segments', 'seconds', 'route_length_m', 'goal_err_m'])
-    assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 1e-3, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
-  for (const k of ['non_collision', 'contact'])
-    assert.ok(Math.abs(summary[k] - res.metrics[k]) <= 0.05, `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
+  t.diagnostic(`max joint difference wasm vs native ${whole.toExponential(2)} m over ${F} frames`);
+  assert.ok(whole < 1e-4, `max joint difference wasm vs native ${whole} m`);
+  for (const k of ['segments', 'seconds', 'route_length_m', 'goal_err_m', 'non_collision', 'contact', 'penetration_mean',
+                   'penetration_max', 'foot_skate_mps', 'jerk_mps3'])
+    assert.equal(res.metrics[k], summary[k], `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
+  assert.deepEqual(res.metrics.energy_after, summary.energy_after);
 
   res.dispose();
   room.dispose();
   { const m = lm.memory(); assert.deepEqual([m.scenes, m.models, m.results], [0, 1, 0]); }
 });
 
-test('same request and seed give the native joints within 1e-4 m (networks, no optimizer)', { skip: noWeights }, async (t) => {
+test('same request and seed give the native motion bit for bit (networks, no optimizer)', { skip: noWeights }, async (t) => {
   const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-wasm-'));
   const nativeJson = path.join(dir, 'native.json');
   const native = runCli(['synthesize', ...defaultCliArgs, '--no-optimize', '--json', '--out', path.join(dir, 'n.glb'), '--motion-json', nativeJson]);
@@ -133,11 +138,42 @@ test('same request and seed give the native joints within 1e-4 m (networks, no o
   await native;
   const nat = JSON.parse(readFileSync(nativeJson, 'utf8'));
   assert.equal(nat.frames, res.frames);
+  const pd = paramDiff(nat, res);
+  assert.equal(pd.n, 0, `${pd.n} parameters differ from the native CLI's, first ${pd.first}`);
   const d = jointDiff(nat, res, range(res.frames));
   t.diagnostic(`max joint difference wasm vs native ${d.toExponential(2)} m over ${res.frames} frames`);
   assert.ok(d < 1e-4, `max joint difference wasm vs native ${d} m`);
   res.dispose();
   room.dispose();
+});
+
+test('stage checksums (trace) agree with the native CLI stage by stage', { skip: noWeights }, async () => {
+  const args = ['synthesize', '--room', String(defaultRoom), '--start', shortRequest.start.join(','), '--end', shortRequest.end.join(','),
+                '--seed', String(shortRequest.seed), '--candidates', '1', '--no-optimize', '--json', '--out', '/dev/null'];
+  const native = spawnSync(cli, args, { env: { ...process.env, LONGMOTION_TRACE: '1' }, encoding: 'utf8' });
+  assert.equal(native.status, 0, native.stderr);
+  const nativeLines = native.stderr.split('\n').filter((l) => l.startsWith('trace '));
+  const lines = [];
+  const write = process.stderr.write;
+  process.stderr.write = (s, ...rest) => {
+    for (const l of String(s).split('\n')) if (l.startsWith('trace ')) lines.push(l);
+    return String(s).startsWith('trace ') ? true : write.call(process.stderr, s, ...rest);
+  };
+  let traced;
+  try {
+    traced = await create({ trace: true });
+    const room = traced.generateRoom(defaultRoom);
+    room.synthesize(shortRequest).dispose();
+    room.dispose();
+  } finally {
+    process.stderr.write = write;
+    traced?.dispose();
+  }
+  const stages = nativeLines.map((l) => l.split(' ')[1]);
+  for (const s of ['body.template', 'scene.sdf', 'plan.subgoals', 'subgoals.cvae_samples', 'segments.pred', 'motion.networks'])
+    assert.ok(stages.includes(s), `native trace has stage ${s}: ${stages.join(', ')}`);
+  // the wasm module builds its body once per instance, the CLI once per run: compare in order
+  assert.deepEqual(lines, nativeLines);
 });
 
 test('weights from bytes (the browser path) load; bad weights throw', { skip: noWeights }, async () => {

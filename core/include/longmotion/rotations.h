@@ -9,6 +9,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include "longmotion/portable_math.h"
 #include <cmath>
 
 namespace lm {
@@ -95,7 +96,7 @@ template <class S> void rodriguesCoeffs(S th2, S& a, S& b, S& ap, S& bp) {
     ap = S(-1) / S(3) + th2 / S(30);
     bp = S(-1) / S(12) + th2 / S(180);
   } else {
-    S th = std::sqrt(th2), s = std::sin(th), c = std::cos(th);
+    S th = std::sqrt(th2), s = pm::sin(th), c = pm::cos(th);
     a = s / th;
     b = (S(1) - c) / th2;
     ap = (th * c - s) / (th2 * th);
@@ -156,7 +157,7 @@ template <class S> V3<S> quaternionToAxisAngle(Eigen::Quaternion<S> q) {
   V3<S> v = q.vec();
   S sn = v.norm();
   if (sn < S(1e-12)) return S(2) * v;  // small angle: ω ≈ 2 v
-  S angle = S(2) * std::atan2(sn, q.w());
+  S angle = S(2) * pm::atan2(sn, q.w());
   return v * (angle / sn);
 }
 
@@ -172,8 +173,8 @@ template <class S> Eigen::Quaternion<S> axisAngleToQuaternion(const V3<S>& w) {
     return q.normalized();
   }
   V3<S> axis = w / th;
-  S s = std::sin(th / 2);
-  return Eigen::Quaternion<S>(std::cos(th / 2), axis.x() * s, axis.y() * s, axis.z() * s);
+  S s = pm::sin(th / 2);
+  return Eigen::Quaternion<S>(pm::cos(th / 2), axis.x() * s, axis.y() * s, axis.z() * s);
 }
 
 /// Spherical linear interpolation along the shorter arc; falls back to normalized lerp when
@@ -187,9 +188,9 @@ Eigen::Quaternion<S> slerp(const Eigen::Quaternion<S>& a, Eigen::Quaternion<S> b
     q.coeffs() = a.coeffs() + u * (b.coeffs() - a.coeffs());
     return q.normalized();
   }
-  S th = std::acos(std::min(d, S(1)));
-  S s = std::sin(th);
-  S wa = std::sin((S(1) - u) * th) / s, wb = std::sin(u * th) / s;
+  S th = pm::acos(std::min(d, S(1)));
+  S s = pm::sin(th);
+  S wa = pm::sin((S(1) - u) * th) / s, wb = pm::sin(u * th) / s;
   Eigen::Quaternion<S> q;
   q.coeffs() = wa * a.coeffs() + wb * b.coeffs();
   return q;
@@ -199,12 +200,12 @@ Eigen::Quaternion<S> slerp(const Eigen::Quaternion<S>& a, Eigen::Quaternion<S> b
 /// the floor, 0 = facing +Z, π/2 = facing +X (design §3).
 template <class S> S headingOf(const M3<S>& R) {
   V3<S> f = R.col(2);
-  return std::atan2(f.x(), f.z());
+  return pm::atan2(f.x(), f.z());
 }
 
 /// Rotation about +Y by a heading angle (radians).
 template <class S> M3<S> rotationY(S h) {
-  S c = std::cos(h), s = std::sin(h);
+  S c = pm::cos(h), s = pm::sin(h);
   M3<S> R;
   R << c, 0, s, 0, 1, 0, -s, 0, c;
   return R;
