@@ -202,8 +202,11 @@ int benchSynth(const std::vector<std::string>& argv) {
     reqs.push_back(b);
   }
 
-  const std::int64_t routeP = paramCount(models.route->params()), poseP = paramCount(models.pose->params()),
-                     cvaeP = paramCount(models.cvae->params());
+  // FLOP counts per member pair × the number of ensemble members (every pair runs)
+  std::int64_t routeP = 0, poseP = 0;
+  for (const auto& r : models.routes) routeP += paramCount(r->params());
+  for (const auto& p : models.poses) poseP += paramCount(p->params());
+  const std::int64_t cvaeP = paramCount(models.cvae->params());
   json runs = json::array();
   std::map<std::string, double> native1;
   for (const BenchRequest& b : reqs) {

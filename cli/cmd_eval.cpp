@@ -448,7 +448,7 @@ int evalAll(const std::vector<std::string>& argv) {
     ms.push_back({"linear interpolation", false, nullptr, [](const SegmentBatch& b, nn::Rng&) { return b.interp; }});
     if (routeTOnly)
       ms.push_back({"RouteNet(t)+PoseNet", true, &routeTOnly->config(),
-                    [&](const SegmentBatch& b, nn::Rng&) { return predictSegments(*routeTOnly, *sm.pose, b); }});
+                    [&](const SegmentBatch& b, nn::Rng&) { return predictSegments(*routeTOnly, *sm.poses[0], b); }});
     if (routeNoScene && poseNoScene)
       ms.push_back({"RouteNet(t+r)+PoseNet, no scene", false, &routeNoScene->config(),
                     [&](const SegmentBatch& b, nn::Rng&) { return predictSegments(*routeNoScene, *poseNoScene, b); }});
@@ -460,11 +460,11 @@ int evalAll(const std::vector<std::string>& argv) {
                     [&](const SegmentBatch& b, nn::Rng&) { return predictSegmentsBase(*basePaper, b); }});
     if (baseOurs)
       ms.push_back({"BaseNet", true, &baseOurs->config(), [&](const SegmentBatch& b, nn::Rng&) { return predictSegmentsBase(*baseOurs, b); }});
-    ms.push_back({"Route+CVAE", true, &sm.route->config(),
-                  [&](const SegmentBatch& b, nn::Rng& rng) { return predictRouteCvae(*sm.route, *sm.cvae, b, rng); }});
+    ms.push_back({"Route+CVAE", true, &sm.routes[0]->config(),
+                  [&](const SegmentBatch& b, nn::Rng& rng) { return predictRouteCvae(*sm.routes[0], *sm.cvae, b, rng); }});
     ms.push_back({"HSNMS-like retrieval", false, nullptr, [&](const SegmentBatch& b, nn::Rng&) { return retrieveSegments(bank, b); }});
-    ms.push_back({"Ours w/o opt (RouteNet(t+r)+PoseNet)", true, &sm.route->config(),
-                  [&](const SegmentBatch& b, nn::Rng&) { return predictSegments(*sm.route, *sm.pose, b); }});
+    ms.push_back({"Ours w/o opt (RouteNet(t+r)+PoseNet)", true, &sm.routes[0]->config(),
+                  [&](const SegmentBatch& b, nn::Rng&) { return predictSegments(sm.routeMembers(), sm.poseMembers(), b); }});
     t1.note = std::to_string(segs.size()) + " test segments of `" + fs::path(data).filename().string() +
               "`, ground-truth start and end bodies, 60 in-between frames. L1 ×100 of t (m), r (6D), p (pose-prior latent); MPJPE "
               "over the 22 body joints and MPVPE over every 4th vertex (mm); neighbour v2v (paper Table 4, cm). "
@@ -554,15 +554,15 @@ int evalAll(const std::vector<std::string>& argv) {
 
   std::vector<LongMethod> lms;
   lms.push_back({"linear interpolation", "linear", false, segmentsLinear()});
-  lms.push_back({"Route+CVAE", "route_cvae", true, segmentsRouteCvae(*sm.route, *sm.cvae, 99)});
+  lms.push_back({"Route+CVAE", "route_cvae", true, segmentsRouteCvae(*sm.routes[0], *sm.cvae, 99)});
   lms.push_back({"HSNMS-like retrieval", "hsnms", false, segmentsRetrieval(bank)});
   if (baseOurs) lms.push_back({"BaseNet", "basenet", true, segmentsBase(*baseOurs, "BaseNet")});
   if (routeNoScene && poseNoScene)
     lms.push_back({"Ours, no scene", "ours_noscene", false, segmentsRoutePose(*routeNoScene, *poseNoScene, "Ours, no scene")});
-  if (routeTOnly) lms.push_back({"Ours, RouteNet(t) only", "ours_tonly", true, segmentsRoutePose(*routeTOnly, *sm.pose, "t only")});
+  if (routeTOnly) lms.push_back({"Ours, RouteNet(t) only", "ours_tonly", true, segmentsRoutePose(*routeTOnly, *sm.poses[0], "t only")});
   if (routePaper && posePaper)
     lms.push_back({"paper variant nets", "paper", true, segmentsRoutePose(*routePaper, *posePaper, "paper variant")});
-  lms.push_back({"Ours", "ours", true, segmentsRoutePose(*sm.route, *sm.pose, "Ours")});
+  lms.push_back({"Ours", "ours", true, segmentsRoutePose(sm.routeMembers(), sm.poseMembers(), "Ours")});
   if (!methodKeys.empty())
     lms.erase(std::remove_if(lms.begin(), lms.end(),
                              [&](const LongMethod& m) { return std::find(methodKeys.begin(), methodKeys.end(), m.key) == methodKeys.end(); }),

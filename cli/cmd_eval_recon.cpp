@@ -71,23 +71,40 @@ int evalRecon(const std::vector<std::string>& argv) {
   if (limit > 0 && int(segs.size()) > limit) segs.resize(size_t(limit));
   struct Method {
     std::string name;
-    std::unique_ptr<RouteNet> route;
-    std::unique_ptr<PoseNet> pose;
+    std::vector<std::unique_ptr<RouteNet>> route;  // ensemble members (usually one)
+    std::vector<std::unique_ptr<PoseNet>> pose;
     std::unique_ptr<BaseNet> base;
     bool interp = false;
+    size_t firstOnly = 0;  // > 0: only the first member of route / pose (an ensemble's member alone)
   };
   std::vector<Method> methods;
-  methods.push_back(Method{"linear interpolation", nullptr, nullptr, nullptr, true});
+  methods.push_back(Method{"linear interpolation", {}, {}, nullptr, true});
   auto addPair = [&](const std::string& label, const std::string& r, const std::string& p) {
-    Method m{label, loadNetIfExists<RouteNet>(models + "/" + r + ".safetensors", "route"), loadNetIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false};
-    if (m.route && m.pose) methods.push_back(std::move(m));
+    Method m{label, loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route"),
+             loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false};
+    if (m.route.empty() || m.pose.empty()) return;
+    if (m.route.size() != m.pose.size() && m.route.size() > 1 && m.pose.size() > 1)
+      throw Error(models + ": " + r + " has " + std::to_string(m.route.size()) + " members, " + p + " " + std::to_string(m.pose.size()));
+    const size_t K = std::max(m.route.size(), m.pose.size());
+    if (K > 1 && m.route.size() == K && m.pose.size() == K) {
+      // the first pair alone too: ablations are single networks, compare like with like
+      Method one{label + ", member 1 alone", loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route"),
+                 loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false, 1};
+      methods.push_back(std::move(m));
+      methods.back().name = label + " (" + std::to_string(K) + " members)";
+      methods.push_back(std::move(one));
+    } else {
+      // a single-network ablation against an ensemble (t only + ours' PoseNet): its first member
+      m.firstOnly = 1;
+      methods.push_back(std::move(m));
+    }
   };
   addPair("paper RouteNet + PoseNet", "route_paper", "pose_paper");
   addPair("ours RouteNet + PoseNet", "route_ours", "pose_ours");
   addPair("ours, no scene", "route_ours_noscene", "pose_ours_noscene");
   addPair("ours, RouteNet t only", "route_ours_tonly", "pose_ours");
   for (const std::string v : {"paper", "ours"}) {
-    Method m{v + " BaseNet", nullptr, nullptr, loadNetIfExists<BaseNet>(models + "/base_" + v + ".safetensors", "base"), false};
+    Method m{v + " BaseNet", {}, {}, loadNetIfExists<BaseNet>(models + "/base_" + v + ".safetensors", "base"), false};
     if (m.base) methods.push_back(std::move(m));
   }
 
@@ -108,13 +125,23 @@ int evalRecon(const std::vector<std::string>& argv) {
       ReconMetrics rm;
       for (size_t i = 0; i < idx.size(); i += 32) {
         std::vector<int> part(idx.begin() + i, idx.begin() + std::min(idx.size(), i + 32));
-        const NetConfig* cfg = m.route ? &m.route->config() : m.base ? &m.base->config() : nullptr;
+        const NetConfig* cfg = !m.route.empty() ? &m.route[0]->config() : m.base ? &m.base->config() : nullptr;
         BatchOptions bo;
         bo.points = cfg ? cfg->points : 512;
         bo.world = cfg && cfg->variant == NetVariant::Paper;
         SegmentBatch b;
         makeSegmentBatch(d, part, body, bo, nullptr, b);
-        nn::Tensor pred = m.interp ? b.interp : m.base ? predictSegmentsBase(*m.base, b) : predictSegments(*m.route, *m.pose, b);
+        nn::Tensor pred;
+        if (m.interp) pred = b.interp;
+        else if (m.base) pred = predictSegmentsBase(*m.base, b);
+        else if (m.firstOnly) pred = predictSegments(*m.route[0], *m.pose[0], b);
+        else {
+          std::vector<const RouteNet*> rs;
+          std::vector<const PoseNet*> ps;
+          for (auto& r : m.route) rs.push_back(r.get());
+          for (auto& q : m.pose) ps.push_back(q.get());
+          pred = predictSegments(rs, ps, b);
+        }
         accumulateRecon(body, prior, b, pred, rm);
       }
       finishRecon(rm);

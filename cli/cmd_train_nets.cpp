@@ -36,6 +36,9 @@ struct Common {
   NetVariant variant = NetVariant::Ours;
   bool noScene = false, routeTOnly = false, resume = false, keepBest = false;
   int epochs = 0, batch = 0, threads = 2, seed = 1, limit = 0;
+  int averageLast = -1;  // --average-last N: the result is the mean of the last N epochs' weights (-1: default)
+  int members = 0;       // --members K (route): an ensemble of K networks, seeds S..S+K-1 (0: default)
+  int member = -1;       // which member this run trains (set by trainSegmentMembers)
   float lr = 0;
   float jointLoss = 0;  // weight of the joint term of route / pose training (ours)
   std::string prior;
@@ -70,6 +73,9 @@ struct Loop {
   // validation loss over the given indices (no gradients)
   std::function<double(const std::vector<int>& idx)> validate;
   bool keepBest = false;    // result = weights of the best validation epoch (--keep-best)
+  // result = the mean of the weights at the ends of the last averageLast epochs (stochastic weight
+  // averaging, Izmailov et al. 2018: a flatter point of the same basin, which generalizes better)
+  int averageLast = 0;
   std::string extraColumn;  // optional second validation metric name
   std::function<double()> extra;
 };
@@ -137,7 +143,8 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
   double lastVal = std::nan(""), lastExtra = std::nan(""), lastTrain = std::nan("");
   double bestVal = std::nan("");
   int bestEpoch = 0;
-  std::vector<nn::Mat> best;
+  std::vector<nn::Mat> best, avgSum;
+  int averaged = 0;
   for (int ep = startEpoch; ep <= L.epochs; ++ep) {
     nn::Rng shuffle(mixSeed(std::uint64_t(L.seed), std::uint64_t(ep)));
     std::vector<int> order = L.train;
@@ -168,6 +175,14 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
       best.clear();
       for (const nn::Parameter* p : master.all()) best.push_back(p->value.data);
     }
+    if (L.averageLast > 0 && ep > L.epochs - L.averageLast) {
+      const auto& ps = master.all();
+      if (avgSum.empty())
+        for (const nn::Parameter* p : ps) avgSum.push_back(p->value.data);
+      else
+        for (size_t i = 0; i < ps.size(); ++i) avgSum[i] += ps[i]->value.data;
+      ++averaged;
+    }
     if (L.extra && (ep % 5 == 0 || ep == L.epochs)) lastExtra = L.extra();
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char line[256];
@@ -196,6 +211,10 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
   if (!best.empty() && L.keepBest) {
     for (size_t i = 0; i < master.all().size(); ++i) master.all()[i]->value.data = best[i];
     std::fprintf(stderr, "%s: keeping epoch %d (best validation loss %.5f)\n", L.name.c_str(), bestEpoch, bestVal);
+  } else if (averaged > 0) {
+    for (size_t i = 0; i < master.all().size(); ++i) master.all()[i]->value.data = avgSum[i] * (1.f / float(averaged));
+    if (L.validate) lastVal = L.validate(L.val);
+    std::fprintf(stderr, "%s: the mean of the last %d epochs' weights (validation loss %.5f)\n", L.name.c_str(), averaged, lastVal);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   nlohmann::json j;
@@ -206,6 +225,7 @@ nlohmann::json runLoop(Loop& L, const std::string& outDir, bool resume) {
   j["best_epoch"] = bestEpoch;
   j["best_val_loss"] = bestVal;
   j["kept_epoch"] = (!best.empty() && L.keepBest) ? bestEpoch : L.epochs;
+  if (averaged > 0 && !L.keepBest) j["averaged_epochs"] = averaged;
   if (!L.extraColumn.empty()) j[L.extraColumn] = lastExtra;
   j["seconds_this_run"] = seconds;
   j["train_samples"] = L.train.size();
@@ -255,9 +275,11 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
   bo.points = cfg.points;
   bo.world = cfg.variant == NetVariant::Paper;
   const std::string name = netName(kind, cfg);
+  const bool isMember = o.member >= 0 && o.members > 1;
+  const std::string runName = isMember ? name + "_m" + std::to_string(o.member + 1) : name;  // logs, checkpoints
   Loop L;
-  L.name = name;
-  L.title = "train " + name;
+  L.name = runName;
+  L.title = "train " + runName;
   L.train = limited(d.segmentIndices(Split::Train), o.limit);
   L.val = limited(d.segmentIndices(Split::Validation), o.limit);
   L.epochs = o.epochs > 0 ? o.epochs : 20;  // design §9 (paper); ours too, with early stopping
@@ -265,6 +287,9 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
   L.lr = o.lr > 0 ? o.lr : 1e-3f;
   L.seed = o.seed;
   L.keepBest = o.keepBest;
+  // stochastic weight averaging over the last 8 epochs by default for `ours` (the committed
+  // recipe, models/README.md); the paper variants keep the last epoch
+  L.averageLast = std::min(o.averageLast >= 0 ? o.averageLast : (cfg.variant == NetVariant::Ours ? 8 : 0), L.epochs);
   if (L.train.empty()) throw Error("train " + name + ": the dataset has no training segments");
   std::vector<std::unique_ptr<RouteNet>> routes;
   std::vector<std::unique_ptr<PoseNet>> poses;
@@ -312,8 +337,14 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
     rc.routeTOnly = false;
     const std::string rpath = o.out + "/" + netName("route", rc) + ".safetensors";
     if (!fs::exists(rpath)) throw Error("train " + name + ": needs the frozen RouteNet " + rpath + " (train route first)");
-    frozen = std::make_unique<RouteNet>(rc, 1);
-    nn::loadParams(frozen->params(), rpath);
+    {  // member k of PoseNet is trained on member k of RouteNet
+      auto members = netMembersFromBytes<RouteNet>(readNetFile(rpath), "route", rpath);
+      const int k = std::max(0, o.member);
+      if (int(members.size()) != std::max(1, o.members))
+        throw Error("train " + name + ": " + rpath + " has " + std::to_string(members.size()) + " members, expected " +
+                    std::to_string(std::max(1, o.members)));
+      frozen = std::move(members[size_t(k)]);
+    }
     poses = makeReplicas<PoseNet>(cfg, o.threads, netSeed);
     L.replicas = storesOf(poses);
     // captured by value below: this lambda ends with the block, the loop runs after it
@@ -351,9 +382,53 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
                name.c_str(), L.train.size(), L.val.size(), L.epochs, L.batch, o.threads, (long long)L.replicas[0]->numel(),
                useJoints ? (", joint loss x" + std::to_string(o.jointLoss)).c_str() : "");
   nlohmann::json res = runLoop(L, o.out, o.resume);
-  saveNet(*L.replicas[0], cfg, kind == "base" ? "base" : kind, o.out + "/" + name + ".safetensors", true, trainMeta(o, res));
-  res["out"] = o.out + "/" + name + ".safetensors";
+  const std::string outPath = isMember ? o.out + "/checkpoints/" + runName + ".final.safetensors" : o.out + "/" + name + ".safetensors";
+  // the committed form (Q8: int8 weight rows, nn/safetensors.h); an ensemble member in float32
+  // until packNetMembers quantizes the pack once
+  saveNet(*L.replicas[0], cfg, kind == "base" ? "base" : kind, outPath, isMember ? nn::Dtype::F32 : nn::Dtype::Q8, trainMeta(o, res));
+  res["out"] = outPath;
   return res;
+}
+
+// An ensemble (design: models/README.md): members k = 0..K-1 trained one after another with seeds
+// S + k, then packed into one file (networks.h). RouteNet's K is --members (default 3 for ours, 1
+// for paper and the ablations); PoseNet has as many members as its frozen RouteNet file, member k
+// trained on RouteNet member k.
+nlohmann::json trainSegmentMembers(const std::string& kind, const Common& o, const TrainingData& d, const BodyModel& body) {
+  const NetConfig cfg = configOf(o);
+  int K = 1;
+  if (kind == "pose") {
+    NetConfig rc = cfg;
+    rc.routeTOnly = false;
+    const std::string rpath = o.out + "/" + netName("route", rc) + ".safetensors";
+    if (!fs::exists(rpath)) throw Error("train " + netName(kind, cfg) + ": needs the frozen RouteNet " + rpath + " (train route first)");
+    K = netMemberCount(readNetFile(rpath), rpath);
+  } else if (kind == "route") {
+    K = o.members > 0 ? o.members : (cfg.variant == NetVariant::Ours && cfg.useScene && !cfg.routeTOnly ? 3 : 1);
+  } else if (o.members > 1) {
+    throw Error("--members: applies to train route (PoseNet follows its RouteNet; BaseNet is one network)");
+  }
+  if (K == 1) {
+    Common one = o;
+    one.members = 1, one.member = -1;
+    return trainSegmentNet(kind, one, d, body);
+  }
+  nlohmann::json runs = nlohmann::json::array();
+  std::vector<std::string> paths;
+  const std::string name = netName(kind, cfg);
+  for (int k = 0; k < K; ++k) {
+    Common m = o;
+    m.members = K, m.member = k, m.seed = o.seed + k;
+    std::fprintf(stderr, "train %s: member %d of %d (seed %d)\n", name.c_str(), k + 1, K, m.seed);
+    nlohmann::json r = trainSegmentNet(kind, m, d, body);
+    paths.push_back(r["out"].get<std::string>());
+    runs.push_back(r);
+  }
+  const std::string out = o.out + "/" + name + ".safetensors";
+  packNetMembers(paths, out);
+  double seconds = 0;
+  for (auto& r : runs) seconds += r["seconds_this_run"].get<double>();
+  return {{"name", name}, {"members", runs}, {"out", out}, {"seconds_this_run", seconds}};
 }
 
 nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel& body, const std::string& priorPath) {
@@ -424,7 +499,7 @@ nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel
   std::fprintf(stderr, "train %s: %zu training / %zu validation sub-goals, %d epochs, batch %d, %d thread(s), %lld parameters\n",
                name.c_str(), L.train.size(), L.val.size(), L.epochs, L.batch, o.threads, (long long)L.replicas[0]->numel());
   nlohmann::json res = runLoop(L, o.out, o.resume);
-  saveNet(*L.replicas[0], cfg, "cvae", o.out + "/" + name + ".safetensors", true, trainMeta(o, res));
+  saveNet(*L.replicas[0], cfg, "cvae", o.out + "/" + name + ".safetensors", nn::Dtype::Q8, trainMeta(o, res));
   res["out"] = o.out + "/" + name + ".safetensors";
   return res;
 }
@@ -441,7 +516,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     std::printf(
         "usage: longmotion train %s [--model paper|ours] [--data FILE] [--epochs N] [--batch B] [--lr LR]\n"
         "              [--threads T] [--seed S] [--out DIR] [--no-scene] [--route-t-only] [--resume] [--keep-best]\n"
-        "              [--limit N] [--joint-loss W] [--prior FILE]\n"
+        "              [--limit N] [--joint-loss W] [--prior FILE] [--average-last N] [--members K]\n"
         "  Trains %s on the dataset FILE (default out/dataset.safetensors; `train all` builds it first\n"
         "  when missing, from $LONGMOTION_DATA or ../shared/data). Writes DIR/<kind>_<model>[_noscene].safetensors\n"
         "  (float16, default DIR = models), per-epoch checkpoints in DIR/checkpoints (--resume continues\n"
@@ -451,12 +526,17 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
         "  --keep-best keeps the epoch with the lowest validation loss (the validation subject only walks,\n"
         "  so by default the last epoch is kept). --joint-loss W (ours route / pose; default 3, 0 = L1 only) adds W x\n"
         "  the mean distance (m) of the 22 body joints to the target's, the body posed in the graph with\n"
-        "  the pose prior --prior (default models/pose_prior.safetensors).\n",
+        "  the pose prior --prior (default models/pose_prior.safetensors). --average-last N (route, pose,\n"
+        "  base; default 8 for ours, 0 for paper) keeps the mean of the weights at the ends of the last N\n"
+        "  epochs (stochastic weight averaging; a --resume inside those epochs averages only the rest).\n"
+        "  --members K (route; default 3 for ours, 1 for paper and the ablations): an ensemble of K\n"
+        "  RouteNets trained with seeds S..S+K-1, packed into one file; `train pose` then trains as many\n"
+        "  PoseNets, member k on RouteNet member k; synthesis averages the K pairs' predictions.\n",
         kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());
     return 0;
   }
   Args a(argv, {"no-scene", "route-t-only", "resume", "keep-best"},
-         {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior", "joint-loss"}, "train " + kind);
+         {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior", "joint-loss", "average-last", "members"}, "train " + kind);
   Common o;
   o.data = a.get("data", "out/dataset.safetensors");
   o.out = a.get("out", modelsDir());
@@ -471,6 +551,8 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   o.threads = a.integer("threads", 2, 1, 64);
   o.seed = a.integer("seed", 1, 0, 1 << 30);
   o.limit = a.integer("limit", 0, 0, 1 << 30);
+  o.averageLast = a.integer("average-last", -1, 0, 100000);
+  o.members = a.integer("members", 0, 1, 64);
   const std::string prior = a.get("prior", modelsDir() + "/pose_prior.safetensors");
   o.prior = prior;
   o.jointLoss = float(a.number("joint-loss", 3.0, 0.0, 1000.0));  // 3: as the committed weights (models/README.md)
@@ -503,8 +585,9 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     noScene.noScene = true;
     tOnly.variant = NetVariant::Ours;
     tOnly.routeTOnly = true;
-    results.push_back(trainSegmentNet("route", ours, d, body));
-    results.push_back(trainSegmentNet("pose", ours, d, body));
+    paper.members = noScene.members = tOnly.members = 1;  // the comparisons are single networks
+    results.push_back(trainSegmentMembers("route", ours, d, body));
+    results.push_back(trainSegmentMembers("pose", ours, d, body));
     results.push_back(trainCvae(ours, d, body, prior));
     results.push_back(trainSegmentNet("route", paper, d, body));
     results.push_back(trainSegmentNet("pose", paper, d, body));
@@ -517,7 +600,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   } else if (kind == "cvae") {
     results.push_back(trainCvae(o, d, body, prior));
   } else {
-    results.push_back(trainSegmentNet(kind, o, d, body));
+    results.push_back(trainSegmentMembers(kind, o, d, body));
   }
   nlohmann::json j;
   j["trained"] = results;

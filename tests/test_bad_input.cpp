@@ -276,7 +276,7 @@ std::vector<Case> cases() {
       [] { nn::decodeSafetensors(le64(uint64_t(1) << 60) + "{}", "bad.safetensors"); });
   add("safetensors", "header not JSON", "safetensors 'bad.safetensors': header is not valid JSON",
       [] { nn::decodeSafetensors(safetensors("{x", ""), "bad.safetensors"); });
-  add("safetensors", "unsupported dtype", "safetensors 'bad.safetensors': tensor 'w': dtype 'I64' is not supported (F32 and F16 only)",
+  add("safetensors", "unsupported dtype", "safetensors 'bad.safetensors': tensor 'w': dtype 'I64' is not supported (F32, F16 and I8 with row scales only)",
       [] { nn::decodeSafetensors(safetensors(R"({"w":{"dtype":"I64","shape":[1],"data_offsets":[0,8]}})", std::string(8, '\0')), "bad.safetensors"); });
   add("safetensors", "huge shape", "safetensors 'bad.safetensors': tensor 'w': data_offsets span 4 bytes but F32 shape needs more than the file holds",
       [] { nn::decodeSafetensors(safetensors(R"({"w":{"dtype":"F32","shape":[4294967296,4294967296],"data_offsets":[0,4]}})", std::string(4, '\0')), "bad.safetensors"); });

@@ -71,7 +71,7 @@ BOOST_AUTO_TEST_CASE(route_pose_and_linear_equal_synthesize_bit_for_bit) {
   SynthesisRequest rq = walk();
   rq.optimize = false;
   sameMotion(synthesize(models(), room(), body(), rq),
-             synthesizeWith(models(), room(), body(), rq, segmentsRoutePose(*models().route, *models().pose, "ours")));
+             synthesizeWith(models(), room(), body(), rq, segmentsRoutePose(models().routeMembers(), models().poseMembers(), "ours")));
   rq.useNetworks = false;
   sameMotion(synthesize(models(), room(), body(), rq), synthesizeWith(models(), room(), body(), rq, segmentsLinear()));
   rq.useNetworks = true;
@@ -79,7 +79,7 @@ BOOST_AUTO_TEST_CASE(route_pose_and_linear_equal_synthesize_bit_for_bit) {
   rq.optimizer.stages[0].iterations = 3;
   rq.optimizer.stages[1].iterations = 3;
   sameMotion(synthesize(models(), room(), body(), rq),
-             synthesizeWith(models(), room(), body(), rq, segmentsRoutePose(*models().route, *models().pose, "ours")));
+             synthesizeWith(models(), room(), body(), rq, segmentsRoutePose(models().routeMembers(), models().poseMembers(), "ours")));
 }
 
 BOOST_AUTO_TEST_CASE(route_cvae_and_retrieval_segments) {
@@ -95,7 +95,7 @@ BOOST_AUTO_TEST_CASE(route_cvae_and_retrieval_segments) {
     }
     bank.add(seg, 7);
   }
-  for (const SegmentMethod& m : {segmentsRouteCvae(*models().route, *models().cvae, 3), segmentsRetrieval(bank)}) {
+  for (const SegmentMethod& m : {segmentsRouteCvae(*models().routes[0], *models().cvae, 3), segmentsRetrieval(bank)}) {
     BOOST_TEST_CONTEXT(m.name) {
       const SynthesisResult r = synthesizeWith(models(), room(), body(), rq, m);
       BOOST_REQUIRE(r.motion.frames.size() == ref.motion.frames.size());

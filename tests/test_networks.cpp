@@ -391,7 +391,7 @@ BOOST_AUTO_TEST_CASE(weights_round_trip) {
   c.useScene = false;
   RouteNet a(c, 7);
   const std::string path = std::string(LM_BINARY_DIR) + "/net_roundtrip.safetensors";
-  saveNet(a.params(), c, "route", path, false);
+  saveNet(a.params(), c, "route", path, nn::Dtype::F32);
   std::ifstream f(path, std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(f)), {});
   const NetConfig c2 = loadNetConfig(bytes, "route", path);
@@ -406,4 +406,50 @@ BOOST_AUTO_TEST_CASE(weights_round_trip) {
   nn::Tape t1, t2;
   BOOST_TEST((a.forward(t1, batch).value().data - b.forward(t2, batch).value().data).cwiseAbs().maxCoeff() == 0.f);
   BOOST_CHECK_THROW(loadNetConfig(bytes, "pose", path), Error);
+}
+
+// An ensemble file: member files packed under "m<k>/", loaded back member by member with the same
+// weights; the ensemble's prediction is the mean of the pairs'; bad packs are refused.
+BOOST_AUTO_TEST_CASE(ensemble_members_pack_load_and_average) {
+  NetConfig c;
+  c.points = 32;
+  c.channels = 24;
+  c.useScene = false;
+  RouteNet r0(c, 3), r1(c, 4);
+  PoseNet p0(c, 5), p1(c, 6);
+  const std::string dir = std::string(LM_BINARY_DIR) + "/";
+  saveNet(r0.params(), c, "route", dir + "ens_r0.safetensors", nn::Dtype::F32);
+  saveNet(r1.params(), c, "route", dir + "ens_r1.safetensors", nn::Dtype::F32);
+  saveNet(p0.params(), c, "pose", dir + "ens_p0.safetensors", nn::Dtype::F32);
+  saveNet(p1.params(), c, "pose", dir + "ens_p1.safetensors", nn::Dtype::F32);
+  packNetMembers({dir + "ens_r0.safetensors", dir + "ens_r1.safetensors"}, dir + "ens_route.safetensors", nn::Dtype::F32);
+  packNetMembers({dir + "ens_p0.safetensors", dir + "ens_p1.safetensors"}, dir + "ens_pose.safetensors");  // Q8, the default
+  const std::string rb = readNetFile(dir + "ens_route.safetensors");
+  BOOST_TEST(netMemberCount(rb, "route") == 2);
+  BOOST_TEST(netMemberCount(readNetFile(dir + "ens_r0.safetensors"), "r0") == 1);
+  auto routes = netMembersFromBytes<RouteNet>(rb, "route", "route");
+  auto poses = loadNetMembersIfExists<PoseNet>(dir + "ens_pose.safetensors", "pose");
+  BOOST_TEST_REQUIRE(routes.size() == 2u);
+  BOOST_TEST_REQUIRE(poses.size() == 2u);
+  // F32 route members: each member equals its own file loaded alone
+  auto alone = loadNetIfExists<RouteNet>(dir + "ens_r1.safetensors", "route");
+  for (size_t i = 0; i < alone->params().all().size(); ++i)
+    BOOST_TEST((alone->params().all()[i]->value.data - routes[1]->params().all()[i]->value.data).cwiseAbs().maxCoeff() == 0.f);
+  // loadNetIfExists on an ensemble file gives its first member
+  auto first = loadNetIfExists<RouteNet>(dir + "ens_route.safetensors", "route");
+  BOOST_TEST((first->params().all()[0]->value.data - routes[0]->params().all()[0]->value.data).cwiseAbs().maxCoeff() == 0.f);
+
+  const TrainingData d = syntheticData(3, 0);
+  BatchOptions bo;
+  bo.points = 32;
+  SegmentBatch b;
+  makeSegmentBatch(d, {0, 1, 2}, body(), bo, nullptr, b);
+  const nn::Tensor a = predictSegments(*routes[0], *poses[0], b), bb = predictSegments(*routes[1], *poses[1], b);
+  const nn::Tensor m = predictSegments({routes[0].get(), routes[1].get()}, {poses[0].get(), poses[1].get()}, b);
+  BOOST_TEST(((a.data + bb.data) * 0.5f - m.data).cwiseAbs().maxCoeff() <= 1e-6f);
+  BOOST_TEST((a.data - bb.data).cwiseAbs().maxCoeff() > 1e-3f);  // the members differ
+  BOOST_CHECK_THROW(predictSegments({routes[0].get(), routes[1].get()}, {poses[0].get()}, b), Error);
+  // packing refuses mixed kinds and ensembles of ensembles
+  BOOST_CHECK_THROW(packNetMembers({dir + "ens_r0.safetensors", dir + "ens_p0.safetensors"}, dir + "bad.safetensors"), Error);
+  BOOST_CHECK_THROW(packNetMembers({dir + "ens_route.safetensors"}, dir + "bad.safetensors"), Error);
 }

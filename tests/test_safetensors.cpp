@@ -133,7 +133,7 @@ BOOST_AUTO_TEST_CASE(malformed_inputs) {
   THROWS_WITH(decodeSafetensors(file("{\"x\": [1, 2", "")), "header is not valid JSON");
   THROWS_WITH(decodeSafetensors(file("[1,2]", "")), "header is not a JSON object");
   THROWS_WITH(decodeSafetensors(file(R"({"x":{"dtype":"I64","shape":[1],"data_offsets":[0,8]}})", d8)),
-              "tensor 'x': dtype 'I64' is not supported (F32 and F16 only)");
+              "tensor 'x': dtype 'I64' is not supported (F32, F16 and I8 with row scales only)");
   THROWS_WITH(decodeSafetensors(file(R"({"x":{"dtype":"BF16","shape":[4],"data_offsets":[0,8]}})", d8)),
               "dtype 'BF16' is not supported");
   THROWS_WITH(decodeSafetensors(file(R"({"x":{"shape":[2],"data_offsets":[0,8]}})", d8)), "missing or non-string dtype");
@@ -184,4 +184,54 @@ BOOST_AUTO_TEST_CASE(params_by_name_errors) {
   BOOST_TEST((fewer.get("mlp.0.weight").value.data == before.data));
   decodeParams(fewer, bytes, "buffer", true);
   BOOST_TEST((fewer.get("mlp.0.weight").value.data == a.ps.get("mlp.0.weight").value.data));
+}
+
+// Q8: matrices of ≥ 1024 elements as int8 rows with float32 scales, the rest float16; decoding
+// dequantizes and hides the scales; every element within half a step of its row's scale.
+BOOST_AUTO_TEST_CASE(q8_round_trip_and_errors) {
+  Rng rng(5);
+  Tensor big(Shape{40, 64}), wide(Shape{3, 8, 64}), small(Shape{8, 8}), bias(Shape{40});
+  rng.fillNormal(big);
+  rng.fillNormal(wide);
+  rng.fillNormal(small);
+  rng.fillNormal(bias);
+  for (int c = 0; c < 64; ++c) big.ptr()[5 * 64 + c] = 0.f;  // an all-zero row
+  big.ptr()[7 * 64 + 3] = 50.f;                              // a row with an outlier
+  const std::string bytes = encodeSafetensors({{"big", &big}, {"wide", &wide}, {"small", &small}, {"bias", &bias}}, Dtype::Q8);
+  const std::string f16 = encodeSafetensors({{"big", &big}, {"wide", &wide}, {"small", &small}, {"bias", &bias}}, Dtype::F16);
+  BOOST_TEST(bytes.size() < f16.size() * 0.6);
+  std::map<std::string, Tensor> m = decodeSafetensors(bytes);
+  BOOST_TEST(m.size() == 4u);  // no ".q8_scale" entries
+  for (const auto& [name, t] : std::map<std::string, const Tensor*>{{"big", &big}, {"wide", &wide}}) {
+    const int64_t rows = t->shape.d[0], cols = t->numel() / rows;
+    for (int64_t r = 0; r < rows; ++r) {
+      float mx = 0, err = 0;
+      for (int64_t c = 0; c < cols; ++c) {
+        mx = std::max(mx, std::abs(t->ptr()[r * cols + c]));
+        err = std::max(err, std::abs(t->ptr()[r * cols + c] - m[name].ptr()[r * cols + c]));
+      }
+      BOOST_TEST(err <= 0.5f * mx / 127.f * 1.0001f + 1e-12f, name << " row " << r << ": error " << err << ", max " << mx);
+    }
+  }
+  for (int c = 0; c < 64; ++c) BOOST_TEST(m["big"].ptr()[5 * 64 + c] == 0.f);
+  BOOST_TEST(m["big"].ptr()[7 * 64 + 3] == 50.f);
+  for (int i = 0; i < 64; ++i) BOOST_TEST(m["small"].ptr()[i] == halfToFloat(floatToHalf(small.ptr()[i])));  // float16
+  // the same bytes twice (deterministic)
+  BOOST_TEST(encodeSafetensors({{"big", &big}, {"wide", &wide}, {"small", &small}, {"bias", &bias}}, Dtype::Q8) == bytes);
+  // reserved names; I8 without scales; scales without I8
+  Tensor s(Shape{2});
+  THROWS_WITH(encodeSafetensors({{"x.q8_scale", &s}}, Dtype::Q8), "reserved");
+  const std::string i8 = std::string(2, char(1)) + std::string(2, char(-1));
+  THROWS_WITH(decodeSafetensors(file(R"({"w":{"dtype":"I8","shape":[2,2],"data_offsets":[0,4]}})", i8)), "without its row scales");
+  THROWS_WITH(decodeSafetensors(file(R"({"w.q8_scale":{"dtype":"F32","shape":[1],"data_offsets":[0,4]}})", f32bytes({1.f}))),
+              "row scales without");
+  THROWS_WITH(decodeSafetensors(file(R"({"w":{"dtype":"I8","shape":[2,2],"data_offsets":[0,4]},)"
+                                     R"("w.q8_scale":{"dtype":"F32","shape":[3],"data_offsets":[4,16]}})",
+                                     i8 + f32bytes({1.f, 2.f, 3.f}))),
+              "row scales");
+  const std::map<std::string, Tensor> ok = decodeSafetensors(
+      file(R"({"w":{"dtype":"I8","shape":[2,2],"data_offsets":[0,4]},"w.q8_scale":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})",
+           i8 + f32bytes({0.5f, 2.f})));
+  BOOST_TEST(ok.at("w").ptr()[0] == 0.5f);
+  BOOST_TEST(ok.at("w").ptr()[3] == -2.f);
 }

@@ -28,6 +28,13 @@ SegmentMethod segmentsRoutePose(const RouteNet& route, const PoseNet& pose, cons
                        [&route, &pose](const SegmentBatch& b) { return predictSegments(route, pose, b); }};
 }
 
+SegmentMethod segmentsRoutePose(std::vector<const RouteNet*> routes, std::vector<const PoseNet*> poses, const std::string& name) {
+  if (routes.empty()) throw Error("segmentsRoutePose: no RouteNet");
+  const NetConfig& c = routes[0]->config();
+  return SegmentMethod{name, c.variant == NetVariant::Paper, c.points,
+                       [routes, poses](const SegmentBatch& b) { return predictSegments(routes, poses, b); }};
+}
+
 SegmentMethod segmentsBase(const BaseNet& base, const std::string& name) {
   const NetConfig& c = base.config();
   return SegmentMethod{name, c.variant == NetVariant::Paper, c.points,

@@ -1,6 +1,7 @@
 // Shared pieces of the learned stages: variants, configs, scene encoder, temporal decoder,
 // weight files. Contract in networks.h.
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -114,12 +115,12 @@ nn::Tensor timeFeatures(int batch) {
 }
 
 void saveNet(const nn::ParamStore& ps, const NetConfig& c, const std::string& kind, const std::string& path,
-             bool float16, const std::map<std::string, std::string>& extra) {
+             nn::Dtype dtype, const std::map<std::string, std::string>& extra) {
   std::map<std::string, std::string> meta = extra;
   meta["format"] = "longmotion-net-1";
   meta["kind"] = kind;
   meta["config"] = c.toJson();
-  nn::saveParams(ps, path, float16 ? nn::Dtype::F16 : nn::Dtype::F32, meta);
+  nn::saveParams(ps, path, dtype, meta);
 }
 
 bool netFileExists(const std::string& path) { return std::ifstream(path, std::ios::binary).good(); }
@@ -138,6 +139,56 @@ NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const
   if (meta["format"] != "longmotion-net-1") throw Error(source + ": not a longmotion network file");
   if (meta["kind"] != kind) throw Error(source + ": holds a '" + meta["kind"] + "' network, expected '" + kind + "'");
   return NetConfig::fromJson(meta["config"], source);
+}
+
+}  // namespace lm
+
+namespace lm {
+
+int netMemberCount(const std::string& bytes, const std::string& source) {
+  std::map<std::string, std::string> meta;
+  nn::decodeSafetensors(bytes, source, &meta);
+  auto it = meta.find("members");
+  if (it == meta.end()) return 1;
+  char* end = nullptr;
+  const long k = std::strtol(it->second.c_str(), &end, 10);
+  if (end == it->second.c_str() || *end != '\0' || k < 1 || k > 64)
+    throw Error(source + ": metadata 'members' must be an integer 1..64, got '" + it->second + "'");
+  return int(k);
+}
+
+std::string netMemberPrefix(int k, int members) { return members > 1 ? "m" + std::to_string(k) + "/" : std::string(); }
+
+void packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype) {
+  if (memberPaths.empty()) throw Error(path + ": no members to pack");
+  std::vector<std::map<std::string, nn::Tensor>> tensors;
+  std::map<std::string, std::string> meta0;
+  std::string config0, kind0;
+  for (size_t k = 0; k < memberPaths.size(); ++k) {
+    const std::string bytes = readNetFile(memberPaths[k]);
+    std::map<std::string, std::string> meta;
+    tensors.push_back(nn::decodeSafetensors(bytes, memberPaths[k], &meta));
+    if (meta["format"] != "longmotion-net-1") throw Error(memberPaths[k] + ": not a longmotion network file");
+    if (meta.count("members")) throw Error(memberPaths[k] + ": is already an ensemble");
+    if (k == 0) meta0 = meta, config0 = meta["config"], kind0 = meta["kind"];
+    else if (meta["config"] != config0 || meta["kind"] != kind0)
+      throw Error(memberPaths[k] + ": another kind or config than " + memberPaths[0] + " (" + meta["kind"] + " " + meta["config"] + ")");
+    if (tensors[k].size() != tensors[0].size()) throw Error(memberPaths[k] + ": another set of tensors than " + memberPaths[0]);
+  }
+  const int K = int(memberPaths.size());
+  std::vector<std::string> names;
+  std::vector<nn::NamedTensor> list;
+  names.reserve(tensors.size() * tensors[0].size());
+  for (int k = 0; k < K; ++k)
+    for (auto& kv : tensors[size_t(k)]) names.push_back(netMemberPrefix(k, K) + kv.first);
+  size_t q = 0;
+  for (int k = 0; k < K; ++k)
+    for (auto& kv : tensors[size_t(k)]) list.push_back({names[q++], &kv.second});
+  if (K > 1) {
+    meta0["members"] = std::to_string(K);
+    for (int k = 1; k < K; ++k) meta0["member" + std::to_string(k) + "_source"] = memberPaths[size_t(k)].substr(memberPaths[size_t(k)].find_last_of('/') + 1);
+  }
+  nn::saveSafetensors(path, list, dtype, meta0);
 }
 
 }  // namespace lm

@@ -1,5 +1,6 @@
 // longmotion nn — safetensors read/write (F32, F16) with validating decoder.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -80,20 +81,71 @@ void writeFile(const std::string& path, const std::string& bytes) { writeFileAto
 
 }  // namespace
 
+namespace {
+constexpr const char* kQ8Suffix = ".q8_scale";
+bool quantizable(const Tensor& t) { return t.shape.rank >= 2 && t.numel() >= 1024; }
+}  // namespace
+
 std::string encodeSafetensors(const std::vector<NamedTensor>& tensors, Dtype dtype,
                               const std::map<std::string, std::string>& metadata) {
-  nlohmann::json header = nlohmann::json::object();
+  // one stored entry per tensor (and a scale entry per Q8 matrix): name, dtype, source
+  struct Entry {
+    std::string name;
+    char kind;  // 'f' F32, 'h' F16, 'q' I8 rows, 's' F32 row scales of the previous 'q'
+    const Tensor* t;
+  };
+  std::vector<Entry> entries;
   std::set<std::string> names;
-  const size_t es = dtype == Dtype::F32 ? 4 : 2;
-  uint64_t off = 0;
   for (const NamedTensor& nt : tensors) {
     if (!nt.tensor) throw Error("safetensors: tensor '" + nt.name + "' is null");
     if (nt.name.empty() || nt.name == "__metadata__")
       throw Error("safetensors: invalid tensor name '" + nt.name + "'");
     if (!names.insert(nt.name).second) throw Error("safetensors: duplicate tensor name '" + nt.name + "'");
-    uint64_t n = uint64_t(nt.tensor->numel()) * es;
-    std::vector<int64_t> shape(nt.tensor->shape.d.begin(), nt.tensor->shape.d.begin() + nt.tensor->shape.rank);
-    header[nt.name] = {{"dtype", dtype == Dtype::F32 ? "F32" : "F16"}, {"shape", shape}, {"data_offsets", {off, off + n}}};
+    const std::string suf = kQ8Suffix;
+    if (nt.name.size() >= suf.size() && nt.name.compare(nt.name.size() - suf.size(), suf.size(), suf) == 0)
+      throw Error("safetensors: tensor name '" + nt.name + "' ends in the reserved '" + suf + "'");
+    if (dtype == Dtype::Q8 && quantizable(*nt.tensor)) {
+      entries.push_back({nt.name, 'q', nt.tensor});
+      entries.push_back({nt.name + kQ8Suffix, 's', nt.tensor});
+    } else {
+      entries.push_back({nt.name, dtype == Dtype::F32 ? 'f' : 'h', nt.tensor});
+    }
+  }
+  // per-row scales and int8 values of the Q8 matrices
+  std::map<std::string, std::vector<float>> scales;
+  std::map<std::string, std::vector<int8_t>> quant;
+  for (const Entry& e : entries) {
+    if (e.kind != 'q') continue;
+    const int64_t rows = e.t->shape.d[0], cols = e.t->numel() / std::max<int64_t>(1, rows);
+    std::vector<float>& sc = scales[e.name];
+    std::vector<int8_t>& q = quant[e.name];
+    sc.resize(size_t(rows));
+    q.resize(size_t(e.t->numel()));
+    for (int64_t r = 0; r < rows; ++r) {
+      const float* x = e.t->ptr() + r * cols;
+      float m = 0;
+      for (int64_t c = 0; c < cols; ++c) m = std::max(m, std::abs(x[c]));
+      const float step = m > 0 ? m / 127.f : 1.f;
+      sc[size_t(r)] = step;
+      for (int64_t c = 0; c < cols; ++c) q[size_t(r * cols + c)] = int8_t(std::lround(std::clamp(x[c] / step, -127.f, 127.f)));
+    }
+  }
+  nlohmann::json header = nlohmann::json::object();
+  uint64_t off = 0;
+  auto bytesOf = [](const Entry& e) -> uint64_t {
+    switch (e.kind) {
+      case 'f': return uint64_t(e.t->numel()) * 4;
+      case 'h': return uint64_t(e.t->numel()) * 2;
+      case 'q': return uint64_t(e.t->numel());
+      default: return uint64_t(e.t->shape.d[0]) * 4;
+    }
+  };
+  for (const Entry& e : entries) {
+    const uint64_t n = bytesOf(e);
+    std::vector<int64_t> shape(e.t->shape.d.begin(), e.t->shape.d.begin() + e.t->shape.rank);
+    if (e.kind == 's') shape = {e.t->shape.d[0]};
+    const char* dt = e.kind == 'f' || e.kind == 's' ? "F32" : e.kind == 'h' ? "F16" : "I8";
+    header[e.name] = {{"dtype", dt}, {"shape", shape}, {"data_offsets", {off, off + n}}};
     off += n;
   }
   if (!metadata.empty()) {
@@ -107,18 +159,25 @@ std::string encodeSafetensors(const std::vector<NamedTensor>& tensors, Dtype dty
   out.reserve(8 + hs.size() + off);
   putU64(out, hs.size());
   out += hs;
-  for (const NamedTensor& nt : tensors) {
-    const float* p = nt.tensor->ptr();
-    for (int64_t i = 0, n = nt.tensor->numel(); i < n; ++i) {
-      if (dtype == Dtype::F32) {
-        uint32_t b;
-        std::memcpy(&b, p + i, 4);
-        for (int k = 0; k < 4; ++k) out.push_back(char((b >> (8 * k)) & 0xff));
-      } else {
+  auto putF32 = [&out](float f) {
+    uint32_t b;
+    std::memcpy(&b, &f, 4);
+    for (int k = 0; k < 4; ++k) out.push_back(char((b >> (8 * k)) & 0xff));
+  };
+  for (const Entry& e : entries) {
+    const float* p = e.t->ptr();
+    if (e.kind == 'f') {
+      for (int64_t i = 0, n = e.t->numel(); i < n; ++i) putF32(p[i]);
+    } else if (e.kind == 'h') {
+      for (int64_t i = 0, n = e.t->numel(); i < n; ++i) {
         uint16_t h = floatToHalf(p[i]);
         out.push_back(char(h & 0xff));
         out.push_back(char(h >> 8));
       }
+    } else if (e.kind == 'q') {
+      for (int8_t v : quant[e.name]) out.push_back(char(v));
+    } else {
+      for (float v : scales[e.name.substr(0, e.name.size() - std::strlen(kQ8Suffix))]) putF32(v);
     }
   }
   return out;
@@ -143,6 +202,7 @@ std::map<std::string, Tensor> decodeSafetensors(const std::string& bytes, const 
   struct Range { uint64_t b, e; std::string name; };
   std::vector<Range> ranges;
   std::map<std::string, Tensor> out;
+  std::vector<std::string> int8Names;
   for (auto it = h.begin(); it != h.end(); ++it) {
     const std::string& name = it.key();
     const nlohmann::json& e = it.value();
@@ -164,7 +224,8 @@ std::map<std::string, Tensor> decodeSafetensors(const std::string& bytes, const 
     size_t es;
     if (dt == "F32") es = 4;
     else if (dt == "F16") es = 2;
-    else throw Error(tp + "dtype '" + dt + "' is not supported (F32 and F16 only)");
+    else if (dt == "I8") es = 1, int8Names.push_back(name);
+    else throw Error(tp + "dtype '" + dt + "' is not supported (F32, F16 and I8 with row scales only)");
     std::vector<int64_t> dims;
     for (auto& d : e["shape"]) {
       if (!d.is_number_integer() || d.get<int64_t>() < 0) throw Error(tp + "shape entries must be non-negative integers");
@@ -197,10 +258,35 @@ std::map<std::string, Tensor> decodeSafetensors(const std::string& bytes, const 
                      (uint32_t(src[4 * i + 3]) << 24);
         std::memcpy(p + i, &v, 4);
       }
-    } else {
+    } else if (es == 2) {
       for (uint64_t i = 0; i < numel; ++i) p[i] = halfToFloat(uint16_t(src[2 * i] | (src[2 * i + 1] << 8)));
+    } else {
+      for (uint64_t i = 0; i < numel; ++i) p[i] = float(int8_t(src[i]));
     }
     out[name] = std::move(t);
+  }
+  // I8 matrices: dequantize with their row scales (Dtype::Q8), which are then not tensors of their own
+  for (const std::string& name : int8Names) {
+    const std::string tp = pre + "tensor '" + name + "': ";
+    auto it = out.find(name + kQ8Suffix);
+    Tensor& q = out[name];
+    if (it == out.end()) throw Error(tp + "I8 without its row scales '" + name + kQ8Suffix + "'");
+    const int64_t rows = q.shape.rank >= 1 ? q.shape.d[0] : 0;
+    if (q.shape.rank < 2 || it->second.shape.rank != 1 || it->second.shape.d[0] != rows)
+      throw Error(tp + "I8 needs rank >= 2 and " + std::to_string(rows) + " row scales, got " + it->second.shape.str());
+    const int64_t cols = rows > 0 ? q.numel() / rows : 0;
+    for (int64_t r = 0; r < rows; ++r) {
+      const float sc = it->second.ptr()[r];
+      if (!std::isfinite(sc)) throw Error(tp + "row scale " + std::to_string(r) + " is not finite");
+      float* row = q.ptr() + r * cols;
+      for (int64_t c = 0; c < cols; ++c) row[c] *= sc;
+    }
+    out.erase(it);
+  }
+  for (auto& kv : out) {
+    const std::string suf = kQ8Suffix;
+    if (kv.first.size() >= suf.size() && kv.first.compare(kv.first.size() - suf.size(), suf.size(), suf) == 0)
+      throw Error(pre + "tensor '" + kv.first + "': row scales without their I8 tensor");
   }
   std::sort(ranges.begin(), ranges.end(), [](const Range& a, const Range& b) { return a.b < b.b; });
   for (size_t i = 1; i < ranges.size(); ++i)
@@ -229,22 +315,24 @@ void saveParams(const ParamStore& ps, const std::string& path, Dtype dtype,
   writeFile(path, encodeParams(ps, dtype, metadata));
 }
 
-void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source, bool allowExtra) {
+void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source, bool allowExtra,
+                  const std::string& prefix) {
   std::map<std::string, Tensor> m = decodeSafetensors(bytes, source);
   const std::string pre = "safetensors '" + source + "': ";
   for (const Parameter* p : ps.all()) {
-    auto it = m.find(p->name);
-    if (it == m.end()) throw Error(pre + "missing tensor '" + p->name + "'");
+    auto it = m.find(prefix + p->name);
+    if (it == m.end()) throw Error(pre + "missing tensor '" + prefix + p->name + "'");
     if (it->second.shape != p->value.shape)
-      throw Error(pre + "tensor '" + p->name + "' has shape " + it->second.shape.str() + ", parameter expects " +
+      throw Error(pre + "tensor '" + prefix + p->name + "' has shape " + it->second.shape.str() + ", parameter expects " +
                   p->value.shape.str());
   }
   if (!allowExtra)
     for (auto& kv : m)
-      if (!ps.find(kv.first)) throw Error(pre + "unexpected tensor '" + kv.first + "' (no such parameter)");
+      if (kv.first.compare(0, prefix.size(), prefix) == 0 && !ps.find(kv.first.substr(prefix.size())))
+        throw Error(pre + "unexpected tensor '" + kv.first + "' (no such parameter)");
   for (const Parameter* p : ps.all())
-    if (!m[p->name].data.allFinite()) throw Error(pre + "tensor '" + p->name + "' holds NaN or infinite values");
-  for (Parameter* p : ps.all()) p->value.data = m[p->name].data;
+    if (!m[prefix + p->name].data.allFinite()) throw Error(pre + "tensor '" + prefix + p->name + "' holds NaN or infinite values");
+  for (Parameter* p : ps.all()) p->value.data = m[prefix + p->name].data;
 }
 
 void loadParams(ParamStore& ps, const std::string& path, bool allowExtra) {

@@ -41,12 +41,6 @@ std::string readFile(const std::string& path) {
   return readNetFile(path);
 }
 
-template <class Net>
-std::unique_ptr<Net> netFromBytes(const std::string& bytes, const std::string& kind, const std::string& source) {
-  auto net = std::make_unique<Net>(loadNetConfig(bytes, kind, source), 1);
-  nn::decodeParams(net->params(), bytes, source);
-  return net;
-}
 
 bool finite2(const Eigen::Vector2f& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
 std::string xz(const Eigen::Vector2f& p) {
@@ -111,12 +105,28 @@ SynthesisModels SynthesisModels::fromBytes(const std::string& prior, const std::
   m.source = source;
   m.prior = std::make_unique<PosePrior>(1);
   m.prior->loadBytes(prior, source + "/pose_prior");
-  m.route = netFromBytes<RouteNet>(route, "route", source + "/route");
-  m.pose = netFromBytes<PoseNet>(pose, "pose", source + "/pose");
-  m.cvae = netFromBytes<SubgoalCVAE>(cvae, "cvae", source + "/cvae");
-  if (m.route->config().variant != m.pose->config().variant)
+  m.routes = netMembersFromBytes<RouteNet>(route, "route", source + "/route");
+  m.poses = netMembersFromBytes<PoseNet>(pose, "pose", source + "/pose");
+  auto cvae1 = netMembersFromBytes<SubgoalCVAE>(cvae, "cvae", source + "/cvae");
+  if (cvae1.size() != 1) throw Error(source + "/cvae: an ensemble of " + std::to_string(cvae1.size()) + " CVAEs (expected one network)");
+  m.cvae = std::move(cvae1.front());
+  if (m.routes[0]->config().variant != m.poses[0]->config().variant)
     throw Error(source + ": RouteNet and PoseNet are different variants");
+  if (m.routes.size() != m.poses.size())
+    throw Error(source + ": " + std::to_string(m.routes.size()) + " RouteNet members but " + std::to_string(m.poses.size()) +
+                " PoseNet members (member k of PoseNet is trained on member k of RouteNet)");
   return m;
+}
+
+std::vector<const RouteNet*> SynthesisModels::routeMembers() const {
+  std::vector<const RouteNet*> v;
+  for (const auto& r : routes) v.push_back(r.get());
+  return v;
+}
+std::vector<const PoseNet*> SynthesisModels::poseMembers() const {
+  std::vector<const PoseNet*> v;
+  for (const auto& p : poses) v.push_back(p.get());
+  return v;
 }
 
 SynthesisModels SynthesisModels::load(const std::string& dir, NetVariant v) {
@@ -156,13 +166,12 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
                            const SynthesisRequest& rq, const SynthesisProgress& progress) {
   SegmentMethod m;
   if (rq.useNetworks) {
-    if (!models.route || !models.pose) throw Error("synthesize: models are not loaded");
+    if (models.routes.empty() || models.poses.size() != models.routes.size()) throw Error("synthesize: models are not loaded");
     m.name = "RouteNet + PoseNet";
-    m.world = models.route->config().variant == NetVariant::Paper;
-    m.points = models.route->config().points;
-    const RouteNet* r = models.route.get();
-    const PoseNet* q = models.pose.get();
-    m.predict = [r, q](const SegmentBatch& b) { return predictSegments(*r, *q, b); };
+    m.world = models.routes[0]->config().variant == NetVariant::Paper;
+    m.points = models.routes[0]->config().points;
+    const SynthesisModels* sm = &models;
+    m.predict = [sm](const SegmentBatch& b) { return predictSegments(sm->routeMembers(), sm->poseMembers(), b); };
   } else {
     m.name = "linear interpolation";
     m.predict = [](const SegmentBatch& b) { return b.interp; };

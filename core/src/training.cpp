@@ -200,6 +200,18 @@ nn::Tensor predictSegments(const RouteNet& route, const PoseNet& pose, const Seg
   });
 }
 
+nn::Tensor predictSegments(const std::vector<const RouteNet*>& routes, const std::vector<const PoseNet*>& poses,
+                           const SegmentBatch& b) {
+  if (routes.empty() || routes.size() != poses.size())
+    throw Error("predictSegments: need as many PoseNets as RouteNets (got " + std::to_string(routes.size()) + " and " +
+                std::to_string(poses.size()) + ")");
+  nn::Tensor mean = predictSegments(*routes[0], *poses[0], b);
+  if (routes.size() == 1) return mean;
+  for (size_t k = 1; k < routes.size(); ++k) mean.data += predictSegments(*routes[k], *poses[k], b).data;
+  mean.data *= 1.f / float(routes.size());
+  return mean;
+}
+
 nn::Tensor predictSegmentsBase(const BaseNet& base, const SegmentBatch& b) {
   return chunked(b, [&](const SegmentBatch& x) {
     nn::Tape t;

@@ -17,6 +17,8 @@ namespace lm {
 SegmentMethod segmentsLinear();
 /// RouteNet + PoseNet (either variant; no-scene and t-only ablations are just other weights).
 SegmentMethod segmentsRoutePose(const RouteNet& route, const PoseNet& pose, const std::string& name);
+/// The same for an ensemble of pairs (the mean of their predictions; predictSegments).
+SegmentMethod segmentsRoutePose(std::vector<const RouteNet*> routes, std::vector<const PoseNet*> poses, const std::string& name);
 SegmentMethod segmentsBase(const BaseNet& base, const std::string& name);
 /// HSNMS-like: memory-bank retrieval + bidirectional blending (retrieval.h). Canonical only.
 SegmentMethod segmentsRetrieval(const MotionBank& bank, const std::string& name = "HSNMS-like retrieval");

@@ -20,6 +20,7 @@
 #pragma once
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "longmotion/nn/layers.h"
 #include "longmotion/nn/safetensors.h"
@@ -154,21 +155,52 @@ bool netFileExists(const std::string& path);
 
 /// Weights with the config in the metadata ("config", "kind" = route|pose|base|cvae).
 void saveNet(const nn::ParamStore& ps, const NetConfig& c, const std::string& kind, const std::string& path,
-             bool float16, const std::map<std::string, std::string>& extra = {});
+             nn::Dtype dtype, const std::map<std::string, std::string>& extra = {});
 /// Reads the config of a weight file (throws lm::Error naming the file for a wrong kind).
 NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const std::string& source);
 
 /// Whole file as bytes; throws lm::Error "<path>: cannot open".
 std::string readNetFile(const std::string& path);
+/// A file of one network, or an ensemble of K independently trained members of one config
+/// (metadata "members" = K, tensors "m<k>/<name>"): the number of members (1 for a plain file).
+/// Throws lm::Error naming the source for a bad "members" value.
+int netMemberCount(const std::string& bytes, const std::string& source);
+/// Tensor-name prefix of member k of a file with `members` members ("" for a plain file).
+std::string netMemberPrefix(int k, int members);
+/// Writes member files (each a plain network file of the same kind and config) as one ensemble
+/// file at path: their tensors under "m<k>/", member 0's metadata plus "members". One member
+/// is copied as it is. Throws lm::Error naming the file that does not match.
+/// Stored as dtype (the committed files: Q8, nn/safetensors.h).
+void packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype = nn::Dtype::Q8);
+
+/// Every member of a network file, rebuilt from its config (a plain file gives one). Throws
+/// lm::Error naming the source for a wrong kind or mismatching tensors.
+template <class Net>
+std::vector<std::unique_ptr<Net>> netMembersFromBytes(const std::string& bytes, const std::string& kind, const std::string& source) {
+  const NetConfig c = loadNetConfig(bytes, kind, source);
+  const int K = netMemberCount(bytes, source);
+  std::vector<std::unique_ptr<Net>> out;
+  for (int k = 0; k < K; ++k) {
+    out.push_back(std::make_unique<Net>(c, 1));
+    nn::decodeParams(out.back()->params(), bytes, source, false, netMemberPrefix(k, K));
+  }
+  return out;
+}
+
 /// A network rebuilt from its weight file (config from the metadata), or nullptr when the file
-/// does not exist. Throws lm::Error naming the file for a wrong kind or mismatching tensors.
+/// does not exist; of an ensemble file, its first member. Throws lm::Error naming the file for a
+/// wrong kind or mismatching tensors.
 template <class Net>
 std::unique_ptr<Net> loadNetIfExists(const std::string& path, const std::string& kind) {
   if (!netFileExists(path)) return nullptr;
-  const std::string bytes = readNetFile(path);
-  auto net = std::make_unique<Net>(loadNetConfig(bytes, kind, path), 1);
-  nn::decodeParams(net->params(), bytes, path);
-  return net;
+  auto members = netMembersFromBytes<Net>(readNetFile(path), kind, path);
+  return std::move(members.front());
+}
+/// All members of a weight file, or none when it does not exist.
+template <class Net>
+std::vector<std::unique_ptr<Net>> loadNetMembersIfExists(const std::string& path, const std::string& kind) {
+  if (!netFileExists(path)) return {};
+  return netMembersFromBytes<Net>(readNetFile(path), kind, path);
 }
 
 }  // namespace lm

@@ -48,10 +48,14 @@ PreparedScene prepareScene(Scene scene, const PrepareOptions& o = {});
 /// The learned stages and the pose prior, loaded once.
 struct SynthesisModels {
   std::unique_ptr<PosePrior> prior;
-  std::unique_ptr<RouteNet> route;
-  std::unique_ptr<PoseNet> pose;
+  /// RouteNet + PoseNet pairs (ensemble members; PoseNet k was trained on RouteNet k): the
+  /// segments are the mean of the pairs' predictions (predictSegments). One pair for a plain file.
+  std::vector<std::unique_ptr<RouteNet>> routes;
+  std::vector<std::unique_ptr<PoseNet>> poses;
   std::unique_ptr<SubgoalCVAE> cvae;
   std::string source;
+  std::vector<const RouteNet*> routeMembers() const;
+  std::vector<const PoseNet*> poseMembers() const;
   /// Loads pose_prior, route_<v>, pose_<v>, cvae_<v> .safetensors from dir (v = ours or paper).
   static SynthesisModels load(const std::string& dir, NetVariant v = NetVariant::Ours);
   /// Same from file bytes (WebAssembly: fetched by the page). Errors name `source`.

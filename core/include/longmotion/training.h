@@ -70,6 +70,11 @@ BodyOutput poseBodyVectors(nn::Tape& t, nn::Var body, const PosePrior& prior, co
 
 /// Route + pose of a batch with frozen networks: → [B, 60, 65] (r kept raw 6D).
 nn::Tensor predictSegments(const RouteNet& route, const PoseNet& pose, const SegmentBatch& b);
+/// An ensemble: the mean of predictSegments over the pairs (route[k], pose[k]) — t, 6D r (a mean
+/// of nearby rotations; every consumer orthonormalizes 6D), latent p and h averaged. Throws
+/// lm::Error for no pairs or mismatching counts.
+nn::Tensor predictSegments(const std::vector<const RouteNet*>& routes, const std::vector<const PoseNet*>& poses,
+                           const SegmentBatch& b);
 nn::Tensor predictSegmentsBase(const BaseNet& base, const SegmentBatch& b);
 /// Linear interpolation baseline: b.interp.
 /// Sub-goal bodies: z ~ N(0, I) from rng (or z = 0 when rng is null) → [B, 65].

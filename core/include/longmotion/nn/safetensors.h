@@ -15,7 +15,11 @@
 
 namespace lm::nn {
 
-enum class Dtype { F32, F16 };
+/// Storage of float tensors. Q8: weight matrices (rank ≥ 2, ≥ 1024 elements) as int8 with one
+/// float32 scale per row of the first dimension (stored as tensor "<name>.q8_scale", the row's
+/// max |x| / 127; a row's error ≤ half a step), everything else float16. Decoding dequantizes
+/// (value = q · scale, the same float on every target) and hides the scale tensors.
+enum class Dtype { F32, F16, Q8 };
 
 /// Largest safetensors file read by loadSafetensors / loadParams (bytes).
 constexpr std::size_t kMaxSafetensorsBytes = std::size_t(1) << 30;
@@ -54,9 +58,11 @@ void saveParams(const ParamStore& ps, const std::string& path, Dtype dtype = Dty
 /// is missing from the file ("missing tensor 'x'"), has another shape ("tensor 'x' has shape [..],
 /// parameter expects [..]"), or — unless allowExtra — the file holds a tensor the store lacks.
 /// Parameters holding NaN or infinity are refused too ("tensor 'x' holds NaN or infinite values").
-/// On error nothing is modified. Gradients are left untouched.
+/// On error nothing is modified. Gradients are left untouched. With a prefix, parameter x is read
+/// from tensor prefix + x, and only tensors that start with the prefix count as extra (several
+/// stores in one file, e.g. the members of an ensemble: "m0/…", "m1/…").
 void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source = "buffer",
-                  bool allowExtra = false);
+                  bool allowExtra = false, const std::string& prefix = "");
 void loadParams(ParamStore& ps, const std::string& path, bool allowExtra = false);
 
 /// IEEE half ↔ float conversions used by the F16 path (exposed for tests).
