@@ -619,4 +619,29 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   return 0;
 }
 
+int trainPack(const std::vector<std::string>& argv) {
+  if (argv.empty() || argv[0] == "--help" || argv[0] == "-h") {
+    std::printf(
+        "usage: longmotion train pack --out FILE [--store q8|f16|f32] MEMBER.safetensors...\n"
+        "  Packs network files of one kind and config (each trained alone, e.g. with --seed S, S+1, ...)\n"
+        "  into one ensemble file whose members synthesis averages (what `train route --members K`\n"
+        "  writes). PoseNet member k must have been trained on RouteNet member k. Default store q8.\n");
+    return argv.empty() ? 2 : 0;
+  }
+  std::vector<std::string> members, rest;
+  for (size_t i = 0; i < argv.size(); ++i) {
+    if ((argv[i] == "--out" || argv[i] == "--store") && i + 1 < argv.size()) rest.push_back(argv[i]), rest.push_back(argv[++i]);
+    else if (argv[i].rfind("--", 0) == 0) rest.push_back(argv[i]);
+    else members.push_back(argv[i]);
+  }
+  Args a(rest, {}, {"out", "store"}, "train pack");
+  if (!a.has("out")) throw Error("train pack: --out FILE is required");
+  if (members.empty()) throw Error("train pack: no member files given");
+  const std::string st = a.get("store", "q8");
+  if (st != "q8" && st != "f16" && st != "f32") throw Error("--store: expected q8, f16 or f32, got '" + st + "'");
+  packNetMembers(members, a.get("out"), st == "q8" ? nn::Dtype::Q8 : st == "f16" ? nn::Dtype::F16 : nn::Dtype::F32);
+  std::printf("%s: %zu members\n", a.get("out").c_str(), members.size());
+  return 0;
+}
+
 }  // namespace lm::cli

@@ -23,6 +23,7 @@ int benchSynth(const std::vector<std::string>& args);
 // train subjects
 int trainPosePrior(const std::vector<std::string>& args);
 int trainNets(const std::string& kind, const std::vector<std::string>& args);
+int trainPack(const std::vector<std::string>& args);
 // eval subjects
 int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
@@ -81,6 +82,7 @@ const std::vector<Entry>& trainTable() {
       {"cvae", [](const std::vector<std::string>& a) { return lm::cli::trainNets("cvae", a); }, "SubgoalCVAE: bodies at sub-goals from the scene around them"},
       {"basenet", [](const std::vector<std::string>& a) { return lm::cli::trainNets("base", a); }, "BaseNet: route and pose in one network"},
       {"all", [](const std::vector<std::string>& a) { return lm::cli::trainNets("all", a); }, "every learned stage, both variants, ablations; test evaluation"},
+      {"pack", lm::cli::trainPack, "pack network files of one kind and config into one ensemble file (Q8)"},
   };
   return t;
 }

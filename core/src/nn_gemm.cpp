@@ -6,6 +6,9 @@
 #include "nn_internal.h"
 
 #include <algorithm>
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 
 namespace lm::nn::detail {
 
@@ -107,7 +110,42 @@ void gemmNT(int M, int N, int K, const float* A, int lda, const float* B, int ld
   int i = 0;
   for (; i + 4 <= M; i += 4) {
     const float *a0 = A + std::size_t(i) * lda, *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
-    for (int j = 0; j < N; ++j) {
+    int j = 0;
+#if defined(__AVX__)
+    // Natively, two outputs per 256-bit register: lanes 0-3 hold output j's four partial sums,
+    // lanes 4-7 output j+1's — the same per-lane order as the 128-bit loop below, twice as wide.
+    for (; j + 4 <= N; j += 4) {
+      const float *b0 = B + std::size_t(j) * ldb, *b1 = b0 + ldb, *b2 = b1 + ldb, *b3 = b2 + ldb;
+      __m256 s00 = _mm256_setzero_ps(), s01 = s00, s10 = s00, s11 = s00, s20 = s00, s21 = s00, s30 = s00, s31 = s00;
+      for (int k = 0; k < K4; k += 4) {
+        const __m256 w01 = _mm256_set_m128(_mm_loadu_ps(b1 + k), _mm_loadu_ps(b0 + k));
+        const __m256 w23 = _mm256_set_m128(_mm_loadu_ps(b3 + k), _mm_loadu_ps(b2 + k));
+        const __m256 x0 = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(a0 + k));
+        const __m256 x1 = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(a1 + k));
+        const __m256 x2 = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(a2 + k));
+        const __m256 x3 = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(a3 + k));
+        s00 = _mm256_add_ps(s00, _mm256_mul_ps(x0, w01)), s01 = _mm256_add_ps(s01, _mm256_mul_ps(x0, w23));
+        s10 = _mm256_add_ps(s10, _mm256_mul_ps(x1, w01)), s11 = _mm256_add_ps(s11, _mm256_mul_ps(x1, w23));
+        s20 = _mm256_add_ps(s20, _mm256_mul_ps(x2, w01)), s21 = _mm256_add_ps(s21, _mm256_mul_ps(x2, w23));
+        s30 = _mm256_add_ps(s30, _mm256_mul_ps(x3, w01)), s31 = _mm256_add_ps(s31, _mm256_mul_ps(x3, w23));
+      }
+      const float* ar[4] = {a0, a1, a2, a3};
+      const float* bc[4] = {b0, b1, b2, b3};
+      const __m256 acc2[4][2] = {{s00, s01}, {s10, s11}, {s20, s21}, {s30, s31}};
+      for (int q = 0; q < 4; ++q)
+        for (int h = 0; h < 2; ++h) {
+          float l[8];
+          _mm256_storeu_ps(l, acc2[q][h]);
+          for (int u = 0; u < 2; ++u) {
+            const int jj = 2 * h + u;
+            const float r = ((l[4 * u] + l[4 * u + 1]) + (l[4 * u + 2] + l[4 * u + 3])) + tail(ar[q], bc[jj]);
+            float& c = C[std::size_t(i + q) * ldc + j + jj];
+            c = acc ? c + r : r;
+          }
+        }
+    }
+#endif
+    for (; j < N; ++j) {
       const float* b = B + std::size_t(j) * ldb;
       v4 s0 = splat(0), s1 = splat(0), s2 = splat(0), s3 = splat(0);
       for (int k = 0; k < K4; k += 4) {
