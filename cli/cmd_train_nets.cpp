@@ -391,7 +391,7 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
 }
 
 // An ensemble (design: models/README.md): members k = 0..K-1 trained one after another with seeds
-// S + k, then packed into one file (networks.h). RouteNet's K is --members (default 3 for ours, 1
+// S + k, then packed into one file (networks.h). RouteNet's K is --members (default 4 for ours, 1
 // for paper and the ablations); PoseNet has as many members as its frozen RouteNet file, member k
 // trained on RouteNet member k.
 nlohmann::json trainSegmentMembers(const std::string& kind, const Common& o, const TrainingData& d, const BodyModel& body) {
@@ -404,7 +404,7 @@ nlohmann::json trainSegmentMembers(const std::string& kind, const Common& o, con
     if (!fs::exists(rpath)) throw Error("train " + netName(kind, cfg) + ": needs the frozen RouteNet " + rpath + " (train route first)");
     K = netMemberCount(readNetFile(rpath), rpath);
   } else if (kind == "route") {
-    K = o.members > 0 ? o.members : (cfg.variant == NetVariant::Ours && cfg.useScene && !cfg.routeTOnly ? 3 : 1);
+    K = o.members > 0 ? o.members : (cfg.variant == NetVariant::Ours && cfg.useScene && !cfg.routeTOnly ? 4 : 1);
   } else if (o.members > 1) {
     throw Error("--members: applies to train route (PoseNet follows its RouteNet; BaseNet is one network)");
   }
@@ -529,7 +529,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
         "  the pose prior --prior (default models/pose_prior.safetensors). --average-last N (route, pose,\n"
         "  base; default 8 for ours, 0 for paper) keeps the mean of the weights at the ends of the last N\n"
         "  epochs (stochastic weight averaging; a --resume inside those epochs averages only the rest).\n"
-        "  --members K (route; default 3 for ours, 1 for paper and the ablations): an ensemble of K\n"
+        "  --members K (route; default 4 for ours, 1 for paper and the ablations): an ensemble of K\n"
         "  RouteNets trained with seeds S..S+K-1, packed into one file; `train pose` then trains as many\n"
         "  PoseNets, member k on RouteNet member k; synthesis averages the K pairs' predictions.\n",
         kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());

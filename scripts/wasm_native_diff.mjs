@@ -32,7 +32,7 @@ for (let f = 0; f < res.frames; ++f) {
   }
   rows.push(`${f}: ${all.toExponential(1)} ${body.toExponential(1)}`);
 }
-console.log(`worst ${worst.d.toExponential(2)} m at frame ${worst.frame}, joint ${worst.joint}; ${res.frames} frames, sub-goal frames ${res.subgoals.map((s) => s.frame).join(',')}`);
+console.log(`${worst.d === 0 ? 'identical joints (0 m)' : `worst ${worst.d.toExponential(2)} m at frame ${worst.frame}, joint ${worst.joint}`}; ${res.frames} frames, sub-goal frames ${res.subgoals.map((s) => s.frame).join(',')}`);
 console.log(rows.join('\n'));
 res.dispose();
 room.dispose();

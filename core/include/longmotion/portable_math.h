@@ -28,53 +28,39 @@ constexpr double kPiO2 = 1.57079632679489655800e+00;
 constexpr double kPiO4 = 7.85398163397448278999e-01;
 constexpr double kTanPiO8 = 4.14213562373095145475e-01;
 
+// Horner's rule over c[0..n): ((c0·z + c1)·z + …) + c[n−1], in that order.
+template <int N>
+inline double horner(const double (&c)[N], double z) {
+  double p = c[0];
+  for (int k = 1; k < N; ++k) p = p * z + c[k];
+  return p;
+}
+
 // e^r − 1 for |r| ≤ 0.5 (Taylor to r^17: truncation < 2e-17 relative).
 inline double expm1Small(double r) {
-  double p = 1.0 / 355687428096000.0;  // 1/17!
-  p = p * r + 1.0 / 20922789888000.0;
-  p = p * r + 1.0 / 1307674368000.0;
-  p = p * r + 1.0 / 87178291200.0;
-  p = p * r + 1.0 / 6227020800.0;
-  p = p * r + 1.0 / 479001600.0;
-  p = p * r + 1.0 / 39916800.0;
-  p = p * r + 1.0 / 3628800.0;
-  p = p * r + 1.0 / 362880.0;
-  p = p * r + 1.0 / 40320.0;
-  p = p * r + 1.0 / 5040.0;
-  p = p * r + 1.0 / 720.0;
-  p = p * r + 1.0 / 120.0;
-  p = p * r + 1.0 / 24.0;
-  p = p * r + 1.0 / 6.0;
-  p = p * r + 0.5;
-  return (p * r) * r + r;
+  static constexpr double c[] = {1.0 / 355687428096000.0, 1.0 / 20922789888000.0, 1.0 / 1307674368000.0,
+                                 1.0 / 87178291200.0,     1.0 / 6227020800.0,     1.0 / 479001600.0,
+                                 1.0 / 39916800.0,        1.0 / 3628800.0,        1.0 / 362880.0,
+                                 1.0 / 40320.0,           1.0 / 5040.0,           1.0 / 720.0,
+                                 1.0 / 120.0,             1.0 / 24.0,             1.0 / 6.0,
+                                 0.5};
+  return (horner(c, r) * r) * r + r;
 }
 
 // sin r and cos r for |r| ≤ π/4 (Taylor to r^19 / r^18).
 inline double sinKernel(double r) {
+  static constexpr double c[] = {-1.0 / 121645100408832000.0, 1.0 / 355687428096000.0, -1.0 / 1307674368000.0,
+                                 1.0 / 6227020800.0,          -1.0 / 39916800.0,      1.0 / 362880.0,
+                                 -1.0 / 5040.0,               1.0 / 120.0,            -1.0 / 6.0};
   const double z = r * r;
-  double p = -1.0 / 121645100408832000.0;  // −1/19!
-  p = p * z + 1.0 / 355687428096000.0;
-  p = p * z - 1.0 / 1307674368000.0;
-  p = p * z + 1.0 / 6227020800.0;
-  p = p * z - 1.0 / 39916800.0;
-  p = p * z + 1.0 / 362880.0;
-  p = p * z - 1.0 / 5040.0;
-  p = p * z + 1.0 / 120.0;
-  p = p * z - 1.0 / 6.0;
-  return (p * z) * r + r;
+  return (horner(c, z) * z) * r + r;
 }
 inline double cosKernel(double r) {
+  static constexpr double c[] = {-1.0 / 6402373705728000.0, 1.0 / 20922789888000.0, -1.0 / 87178291200.0,
+                                 1.0 / 479001600.0,         -1.0 / 3628800.0,      1.0 / 40320.0,
+                                 -1.0 / 720.0,              1.0 / 24.0};
   const double z = r * r;
-  double p = -1.0 / 6402373705728000.0;  // −1/18!
-  p = p * z + 1.0 / 20922789888000.0;
-  p = p * z - 1.0 / 87178291200.0;
-  p = p * z + 1.0 / 479001600.0;
-  p = p * z - 1.0 / 3628800.0;
-  p = p * z + 1.0 / 40320.0;
-  p = p * z - 1.0 / 720.0;
-  p = p * z + 1.0 / 24.0;
-  const double hz = 0.5 * z;
-  return (1.0 - hz) + ((p * z) * z);
+  return (1.0 - 0.5 * z) + ((horner(c, z) * z) * z);
 }
 
 // Reduces x to r ∈ [−π/4, π/4] and the quadrant q (x ≈ r + q·π/2).
