@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -96,8 +97,8 @@ BOOST_AUTO_TEST_CASE(atan2_quadrants_and_special_values) {
       BOOST_TEST(a == b, "atan2(" << y << ", " << x << ") = " << a << ", libm " << b);
       BOOST_TEST(std::signbit(a) == std::signbit(b));
     }
-  BOOST_TEST(pm::atan2(1.0, INFINITY) == 0.0);
-  BOOST_TEST(std::isnan(pm::atan2(NAN, 1.0)));
+  BOOST_TEST(pm::atan2(1.0, std::numeric_limits<double>::infinity()) == 0.0);
+  BOOST_TEST(std::isnan(pm::atan2(std::numeric_limits<double>::quiet_NaN(), 1.0)));
 }
 
 BOOST_AUTO_TEST_CASE(special_values) {
