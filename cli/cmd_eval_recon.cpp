@@ -71,8 +71,8 @@ int evalRecon(const std::vector<std::string>& argv) {
   if (limit > 0 && int(segs.size()) > limit) segs.resize(size_t(limit));
   struct Method {
     std::string name;
-    std::vector<std::unique_ptr<RouteNet>> route;  // ensemble members (usually one)
-    std::vector<std::unique_ptr<PoseNet>> pose;
+    std::vector<std::shared_ptr<RouteNet>> route;  // ensemble members (usually one); shared with the "member 1 alone" row
+    std::vector<std::shared_ptr<PoseNet>> pose;
     std::unique_ptr<BaseNet> base;
     bool interp = false;
     size_t firstOnly = 0;  // > 0: only the first member of route / pose (an ensemble's member alone)
@@ -80,16 +80,17 @@ int evalRecon(const std::vector<std::string>& argv) {
   std::vector<Method> methods;
   methods.push_back(Method{"linear interpolation", {}, {}, nullptr, true});
   auto addPair = [&](const std::string& label, const std::string& r, const std::string& p) {
-    Method m{label, loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route"),
-             loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false};
+    auto rs = loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route");
+    auto qs = loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose");
+    Method m{label, {std::make_move_iterator(rs.begin()), std::make_move_iterator(rs.end())},
+             {std::make_move_iterator(qs.begin()), std::make_move_iterator(qs.end())}, nullptr, false};
     if (m.route.empty() || m.pose.empty()) return;
     if (m.route.size() != m.pose.size() && m.route.size() > 1 && m.pose.size() > 1)
       throw Error(models + ": " + r + " has " + std::to_string(m.route.size()) + " members, " + p + " " + std::to_string(m.pose.size()));
     const size_t K = std::max(m.route.size(), m.pose.size());
     if (K > 1 && m.route.size() == K && m.pose.size() == K) {
       // the first pair alone too: ablations are single networks, compare like with like
-      Method one{label + ", member 1 alone", loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route"),
-                 loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose"), nullptr, false, 1};
+      Method one{label + ", member 1 alone", {m.route[0]}, {m.pose[0]}, nullptr, false, 1};
       methods.push_back(std::move(m));
       methods.back().name = label + " (" + std::to_string(K) + " members)";
       methods.push_back(std::move(one));
