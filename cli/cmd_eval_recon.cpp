@@ -35,7 +35,8 @@ const char* groupOf(SegmentClass c) {
 
 nlohmann::json reconJson(const ReconMetrics& m) {
   return {{"segments", m.segments}, {"l1_t_x100", m.l1t}, {"l1_r_x100", m.l1r}, {"l1_p_x100", m.l1p},
-          {"mpjpe_mm", m.mpjpeMm}, {"mpvpe_mm", m.mpvpeMm}, {"v2v_mm", m.v2vMm}};
+          {"mpjpe_mm", m.mpjpeMm}, {"mpvpe_mm", m.mpvpeMm}, {"v2v_mm", m.v2vMm},
+          {"inside_pct", m.insidePct}, {"deepest_mm", m.deepestMm}};
 }
 }  // namespace
 
@@ -75,9 +76,16 @@ int evalRecon(const std::vector<std::string>& argv) {
     std::vector<std::shared_ptr<PoseNet>> pose;
     std::unique_ptr<BaseNet> base;
     bool interp = false;
-    size_t firstOnly = 0;  // > 0: only the first member of route / pose (an ensemble's member alone)
+    size_t firstOnly = 0;
+    bool truth = false;  // the motion capture itself: the scene columns' reference
+    bool swapScene = false;  // the same networks fed another segment's crop: does the prediction use the scene?  // > 0: only the first member of route / pose (an ensemble's member alone)
   };
   std::vector<Method> methods;
+  {
+    Method gt{"ground truth (motion capture)", {}, {}, nullptr, false};
+    gt.truth = true;
+    methods.push_back(std::move(gt));
+  }
   methods.push_back(Method{"linear interpolation", {}, {}, nullptr, true});
   auto addPair = [&](const std::string& label, const std::string& r, const std::string& p) {
     auto rs = loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route");
@@ -91,9 +99,12 @@ int evalRecon(const std::vector<std::string>& argv) {
     if (K > 1 && m.route.size() == K && m.pose.size() == K) {
       // the first pair alone too: ablations are single networks, compare like with like
       Method one{label + ", member 1 alone", {m.route[0]}, {m.pose[0]}, nullptr, false, 1};
+      Method swapped{label + " (" + std::to_string(K) + " members), scene of other segments", m.route, m.pose, nullptr, false};
+      swapped.swapScene = m.route[0]->config().useScene;
       methods.push_back(std::move(m));
       methods.back().name = label + " (" + std::to_string(K) + " members)";
       methods.push_back(std::move(one));
+      if (swapped.swapScene) methods.push_back(std::move(swapped));
     } else {
       // a single-network ablation against an ensemble (t only + ours' PoseNet): its first member
       m.firstOnly = 1;
@@ -114,14 +125,17 @@ int evalRecon(const std::vector<std::string>& argv) {
   J["dataset"] = data;
   std::string md = "# Reconstruction on the " + splitS + " subjects\n\nGround-truth start and end bodies; 60 in-between frames per segment; "
                    "dataset `" + fs::path(data).filename().string() + "`. L1 ×100 of t (m), r (6D), p (latent); MPJPE over the 22 body joints, "
-                   "MPVPE over every 4th vertex, neighbour v2v = error of per-frame vertex displacement (mm).\n\n";
+                   "MPVPE over every 4th vertex, neighbour v2v = error of per-frame vertex displacement (mm). "
+                   "In the paired scene (the recipe's furniture as exact box SDFs and the floor, every 4th vertex of the in-between frames): "
+                   "inside = vertices with SDF < 0 (%), deepest = the deepest vertex per frame (mm), each the mean over frames; the ground truth row is the "
+                   "motion capture's own contact with the furniture and floor it was paired with.\n\n";
   const char* groups[] = {"all", "locomotion", "sit_lie", "other"};
   for (const char* g : groups) {
     std::vector<int> idx;
     for (int i : segs)
       if (std::string(g) == "all" || groupOf(d.segments[size_t(i)].cls) == std::string(g)) idx.push_back(i);
     if (idx.empty()) continue;
-    md += "## " + std::string(g) + " (" + std::to_string(idx.size()) + " segments)\n\n| method | L1 t | L1 r | L1 p | MPJPE | MPVPE | v2v |\n|---|---|---|---|---|---|---|\n";
+    md += "## " + std::string(g) + " (" + std::to_string(idx.size()) + " segments)\n\n| method | L1 t | L1 r | L1 p | MPJPE | MPVPE | v2v | inside % | deepest mm |\n|---|---|---|---|---|---|---|---|---|\n";
     for (Method& m : methods) {
       ReconMetrics rm;
       for (size_t i = 0; i < idx.size(); i += 32) {
@@ -132,8 +146,27 @@ int evalRecon(const std::vector<std::string>& argv) {
         bo.world = cfg && cfg->variant == NetVariant::Paper;
         SegmentBatch b;
         makeSegmentBatch(d, part, body, bo, nullptr, b);
+        if (m.swapScene) {
+          // each segment gets the scene of the segment half the group away (other clips, other
+          // scenes): its crop, and probes of its boxes along this segment's path; targets and the
+          // boxes the metrics use stay its own
+          std::vector<int> donors;
+          for (size_t j = 0; j < part.size(); ++j) donors.push_back(idx[(i + j + idx.size() / 2) % idx.size()]);
+          SegmentBatch db;
+          makeSegmentBatch(d, donors, body, bo, nullptr, db);
+          b.points = db.points;
+          BodyWorkspace ws = makeWorkspace(body);
+          for (int j = 0; j < b.size(); ++j) {
+            const auto& bx = db.boxes[size_t(j)];
+            sceneProbeFeatures(b.interp.ptr() + size_t(j) * kSegT * kBodyVec,
+                               restPelvis(body, d.segments[size_t(part[size_t(j)])].beta, ws),
+                               [&](const Vec3& p) { return probeDistance(std::min(p.y(), boxUnionSdf(bx, p)), p.y()); },
+                               b.probes.ptr() + size_t(j) * kSegT * kSceneProbes);
+          }
+        }
         nn::Tensor pred;
-        if (m.interp) pred = b.interp;
+        if (m.truth) pred = b.target;
+        else if (m.interp) pred = b.interp;
         else if (m.base) pred = predictSegmentsBase(*m.base, b);
         else if (m.firstOnly) pred = predictSegments(*m.route[0], *m.pose[0], b);
         else {
@@ -147,11 +180,15 @@ int evalRecon(const std::vector<std::string>& argv) {
       }
       finishRecon(rm);
       J["recon"][g][m.name] = reconJson(rm);
-      char line[256];
-      std::snprintf(line, sizeof line, "| %s | %.2f | %.2f | %.2f | %.1f | %.1f | %.2f |\n", m.name.c_str(), rm.l1t, rm.l1r, rm.l1p,
-                    rm.mpjpeMm, rm.mpvpeMm, rm.v2vMm);
+      char line[320];
+      if (m.truth)
+        std::snprintf(line, sizeof line, "| %s | | | | | | | %.2f | %.1f |\n", m.name.c_str(), rm.insidePct, rm.deepestMm);
+      else
+        std::snprintf(line, sizeof line, "| %s | %.2f | %.2f | %.2f | %.1f | %.1f | %.2f | %.2f | %.1f |\n", m.name.c_str(), rm.l1t,
+                      rm.l1r, rm.l1p, rm.mpjpeMm, rm.mpvpeMm, rm.v2vMm, rm.insidePct, rm.deepestMm);
       md += line;
-      std::fprintf(stderr, "eval recon: %-10s %-28s MPJPE %.1f mm\n", g, m.name.c_str(), rm.mpjpeMm);
+      std::fprintf(stderr, "eval recon: %-10s %-40s MPJPE %6.1f mm  inside %.2f %%  deepest %.1f mm\n", g, m.name.c_str(), rm.mpjpeMm,
+                   rm.insidePct, rm.deepestMm);
     }
     md += "\n";
   }

@@ -34,7 +34,7 @@ std::uint64_t mixSeed(std::uint64_t a, std::uint64_t b) {
 struct Common {
   std::string data, out;
   NetVariant variant = NetVariant::Ours;
-  bool noScene = false, routeTOnly = false, resume = false, keepBest = false;
+  bool noScene = false, routeTOnly = false, resume = false, keepBest = false, probes = true;
   int epochs = 0, batch = 0, threads = 2, seed = 1, limit = 0;
   int averageLast = -1;  // --average-last N: the result is the mean of the last N epochs' weights (-1: default)
   int members = 0;       // --members K (route): an ensemble of K networks, seeds S..S+K-1 (0: default)
@@ -57,6 +57,7 @@ NetConfig configOf(const Common& o) {
   c.variant = o.variant;
   c.useScene = !o.noScene;
   c.routeTOnly = o.routeTOnly;
+  c.probes = o.probes && c.useScene && c.variant == NetVariant::Ours;
   return c;
 }
 
@@ -391,8 +392,8 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
 }
 
 // An ensemble (design: models/README.md): members k = 0..K-1 trained one after another with seeds
-// S + k, then packed into one file (networks.h). RouteNet's K is --members (default 4 for ours, 1
-// for paper and the ablations); PoseNet has as many members as its frozen RouteNet file, member k
+// S + k, then packed into one file (networks.h). RouteNet's K is --members (default 4 for ours and its no-scene ablation, 1
+// for paper and the t-only ablation); PoseNet has as many members as its frozen RouteNet file, member k
 // trained on RouteNet member k.
 nlohmann::json trainSegmentMembers(const std::string& kind, const Common& o, const TrainingData& d, const BodyModel& body) {
   const NetConfig cfg = configOf(o);
@@ -404,7 +405,7 @@ nlohmann::json trainSegmentMembers(const std::string& kind, const Common& o, con
     if (!fs::exists(rpath)) throw Error("train " + netName(kind, cfg) + ": needs the frozen RouteNet " + rpath + " (train route first)");
     K = netMemberCount(readNetFile(rpath), rpath);
   } else if (kind == "route") {
-    K = o.members > 0 ? o.members : (cfg.variant == NetVariant::Ours && cfg.useScene && !cfg.routeTOnly ? 4 : 1);
+    K = o.members > 0 ? o.members : (cfg.variant == NetVariant::Ours && !cfg.routeTOnly ? 4 : 1);
   } else if (o.members > 1) {
     throw Error("--members: applies to train route (PoseNet follows its RouteNet; BaseNet is one network)");
   }
@@ -516,7 +517,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     std::printf(
         "usage: longmotion train %s [--model paper|ours] [--data FILE] [--epochs N] [--batch B] [--lr LR]\n"
         "              [--threads T] [--seed S] [--out DIR] [--no-scene] [--route-t-only] [--resume] [--keep-best]\n"
-        "              [--limit N] [--joint-loss W] [--prior FILE] [--average-last N] [--members K]\n"
+        "              [--limit N] [--joint-loss W] [--prior FILE] [--average-last N] [--members K] [--no-probes]\n"
         "  Trains %s on the dataset FILE (default out/dataset.safetensors; `train all` builds it first\n"
         "  when missing, from $LONGMOTION_DATA or ../shared/data). Writes DIR/<kind>_<model>[_noscene].safetensors\n"
         "  (float16, default DIR = models), per-epoch checkpoints in DIR/checkpoints (--resume continues\n"
@@ -529,13 +530,15 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
         "  the pose prior --prior (default models/pose_prior.safetensors). --average-last N (route, pose,\n"
         "  base; default 8 for ours, 0 for paper) keeps the mean of the weights at the ends of the last N\n"
         "  epochs (stochastic weight averaging; a --resume inside those epochs averages only the rest).\n"
-        "  --members K (route; default 4 for ours, 1 for paper and the ablations): an ensemble of K\n"
+        "  --members K (route; default 4 for ours and ours --no-scene, 1 for paper and t only): an ensemble of K\n"
         "  RouteNets trained with seeds S..S+K-1, packed into one file; `train pose` then trains as many\n"
-        "  PoseNets, member k on RouteNet member k; synthesis averages the K pairs' predictions.\n",
+        "  PoseNets, member k on RouteNet member k; synthesis averages the K pairs' predictions.\n"
+        "  --no-probes (ours route / pose with scene): without the per-frame scene probes (the scene's SDF\n"
+        "  at 48 points around each interpolated frame, training_data.h), the crop's PointNet feature only.\n",
         kind.c_str(), kind == "all" ? "every learned stage" : kind.c_str());
     return 0;
   }
-  Args a(argv, {"no-scene", "route-t-only", "resume", "keep-best"},
+  Args a(argv, {"no-scene", "route-t-only", "resume", "keep-best", "no-probes"},
          {"model", "data", "epochs", "batch", "lr", "threads", "seed", "out", "limit", "prior", "joint-loss", "average-last", "members"}, "train " + kind);
   Common o;
   o.data = a.get("data", "out/dataset.safetensors");
@@ -543,6 +546,7 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
   o.variant = parseNetVariant(a.get("model", "ours"), "--model");
   o.noScene = a.has("no-scene");
   o.routeTOnly = a.has("route-t-only");
+  o.probes = !a.has("no-probes");
   o.resume = a.has("resume");
   o.keepBest = a.has("keep-best");
   o.epochs = a.integer("epochs", 0, 0, 100000);
@@ -585,14 +589,14 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     noScene.noScene = true;
     tOnly.variant = NetVariant::Ours;
     tOnly.routeTOnly = true;
-    paper.members = noScene.members = tOnly.members = 1;  // the comparisons are single networks
+    paper.members = tOnly.members = 1;  // the comparisons are single networks; no scene is 4 like ours (like with like)
     results.push_back(trainSegmentMembers("route", ours, d, body));
     results.push_back(trainSegmentMembers("pose", ours, d, body));
     results.push_back(trainCvae(ours, d, body, prior));
     results.push_back(trainSegmentNet("route", paper, d, body));
     results.push_back(trainSegmentNet("pose", paper, d, body));
-    results.push_back(trainSegmentNet("route", noScene, d, body));
-    results.push_back(trainSegmentNet("pose", noScene, d, body));
+    results.push_back(trainSegmentMembers("route", noScene, d, body));
+    results.push_back(trainSegmentMembers("pose", noScene, d, body));
     results.push_back(trainSegmentNet("base", ours, d, body));
     results.push_back(trainSegmentNet("base", paper, d, body));
     results.push_back(trainCvae(paper, d, body, prior));

@@ -267,6 +267,137 @@ BOOST_AUTO_TEST_CASE(segment_joint_term_values_gradient_and_training) {
   BOOST_TEST(jointOf() < j0);
 }
 
+BOOST_AUTO_TEST_CASE(recon_metrics_zero_for_the_truth_and_scene_terms_follow_the_boxes) {
+  const TrainingData d = syntheticData(3, 0);
+  BatchOptions bo;
+  bo.points = 32;
+  SegmentBatch b;
+  makeSegmentBatch(d, {0, 1, 2}, body(), bo, nullptr, b);
+  BOOST_TEST(b.boxes.size() == 3u);
+  BOOST_TEST(!b.boxes[0].empty());  // the recipe's boxes travel with the batch
+  PosePrior prior(5);
+  prior.load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors");
+  auto run = [&](const nn::Tensor& pred) {
+    ReconMetrics m;
+    accumulateRecon(body(), prior, b, pred, m);
+    finishRecon(m);
+    return m;
+  };
+  const ReconMetrics exact = run(b.target);
+  BOOST_TEST(exact.segments == 3);
+  BOOST_TEST(exact.mpjpeMm < 1e-3);
+  BOOST_TEST(exact.l1t < 1e-6);
+  // every frame 10 cm to the side: MPJPE and MPVPE 100 mm, L1 t ×100 = 10 / 3
+  nn::Tensor moved = b.target;
+  for (int r = 0; r < moved.shape.rows(); ++r) moved.ptr()[size_t(r) * kBodyVec + 0] += 0.1f;
+  const ReconMetrics m10 = run(moved);
+  BOOST_TEST(m10.mpjpeMm == 100.0, boost::test_tools::tolerance(1e-3));
+  BOOST_TEST(m10.mpvpeMm == 100.0, boost::test_tools::tolerance(1e-3));
+  BOOST_TEST(m10.l1t == 10.0 / 3, boost::test_tools::tolerance(1e-3));
+  BOOST_TEST(m10.v2vMm < 1e-3);  // a constant offset does not change the per-frame displacement
+  // scene terms: one box around everything → every vertex inside; one far away → none
+  OrientedBox all;
+  all.half = Vec3(50, 50, 50);
+  for (auto& bx : b.boxes) bx = {all};
+  const ReconMetrics in = run(b.target);
+  BOOST_TEST(in.insidePct == 100.0, boost::test_tools::tolerance(1e-6));
+  BOOST_TEST(in.deepestMm > 45000.0);
+  OrientedBox far = all;
+  far.center = Vec3(500, 0, 0);
+  far.half = Vec3(1, 1, 1);
+  for (auto& bx : b.boxes) bx = {far};
+  nn::Tensor lifted = b.target;  // 5 m above the floor, which counts as scene too
+  for (int r = 0; r < lifted.shape.rows(); ++r) lifted.ptr()[size_t(r) * kBodyVec + 1] += 5.f;
+  const ReconMetrics out = run(lifted);
+  BOOST_TEST(out.insidePct == 0.0);
+  BOOST_TEST(out.deepestMm == 0.0);
+}
+
+BOOST_AUTO_TEST_CASE(scene_probes_ignore_the_floor_and_turn_with_the_body) {
+  const Vec3 rest(0, 0.9f, 0);
+  auto frames = [](float heading, const Vec3& t) {
+    std::vector<float> v(size_t(kSegT) * kBodyVec, 0.f);
+    for (int k = 0; k < kSegT; ++k) {
+      float* f = v.data() + size_t(k) * kBodyVec;
+      f[0] = t.x(), f[1] = t.y(), f[2] = t.z();
+      matrixToRot6d<float>(rotationY<float>(heading), f + 3);
+    }
+    return v;
+  };
+  std::vector<float> out(size_t(kSegT) * kSceneProbes);
+  // the floor alone reads free (0.5 m / 0.25) at every probe: probes see what is not the floor
+  sceneProbeFeatures(frames(0.3f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return probeDistance(p.y(), p.y()); },
+                     out.data());
+  for (int k : {0, 59})
+    for (int q = 0; q < kSceneProbes; ++q) BOOST_TEST(out[size_t(k) * kSceneProbes + q] == 2.f);
+  // a raw distance: clamped to [-0.2, 0.5] m and scaled by 1 / 0.25
+  std::vector<float> raw(size_t(kSegT) * kSceneProbes);
+  sceneProbeFeatures(frames(0.f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return p.y() - 0.6f; }, raw.data());
+  const float expect[4] = {-0.2f / 0.25f, -0.15f / 0.25f, 0.15f / 0.25f, 0.5f / 0.25f};  // heights 0.1, 0.45, 0.75, 1.1 above 0.6
+  for (int q = 0; q < kSceneProbes; ++q) BOOST_TEST(raw[size_t(q)] == expect[q / 12], boost::test_tools::tolerance(1e-5f));
+  // probeDistance: furniture nearer than the floor (by 2 cm) reads, the floor and NaN-free far space do not
+  BOOST_TEST(probeDistance(0.1f, 0.5f) == 0.1f);
+  BOOST_TEST(probeDistance(-0.05f, 0.4f) == -0.05f);
+  BOOST_TEST(std::isinf(probeDistance(0.3f, 0.3f)));
+  BOOST_TEST(std::isinf(probeDistance(0.29f, 0.3f)));
+  // a box 0.4 m in front of the pelvis: the same probe values whatever the heading, box turned alike
+  auto withBox = [&](float h) {
+    OrientedBox b;
+    b.center = rest + rotationY<float>(h) * Vec3(0.1f, -0.5f, 0.4f);
+    b.half = Vec3(0.3f, 0.25f, 0.1f);
+    b.headingDeg = h * 180.f / 3.14159265358979f;
+    std::vector<OrientedBox> boxes{b};
+    std::vector<float> o(size_t(kSegT) * kSceneProbes);
+    sceneProbeFeatures(frames(h, Vec3::Zero()).data(), rest,
+                       [&](const Vec3& p) { return probeDistance(std::min(p.y(), boxUnionSdf(boxes, p)), p.y()); }, o.data());
+    return o;
+  };
+  const auto a = withBox(0.f), c = withBox(2.1f);
+  double worst = 0, spread = 0;
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, double(std::abs(a[i] - c[i])));
+  for (int q = 0; q < kSceneProbes; ++q) spread = std::max(spread, double(std::abs(a[size_t(q)] - out[size_t(q)])));
+  BOOST_TEST(worst < 1e-4);
+  BOOST_TEST(spread > 0.5);  // the box shows: some probe is inside it or right next to it
+  // the probe points themselves: heading 0 = forward +Z, lateral +X
+  const Vec3 p0 = sceneProbePoint(Vec3(1, 0.9f, 2), 0.f, 2 + 3 * 3);  // lateral +0.25, forward +0.5, height -0.8
+  BOOST_TEST((p0 - Vec3(1.25f, 0.1f, 2.5f)).norm() < 1e-6f);
+  const Vec3 p1 = sceneProbePoint(Vec3(0, 0.9f, 0), 1.57079632679f, 3 * 3 + 1);  // facing +X: forward 0.5 → +X
+  BOOST_TEST((p1 - Vec3(0.5f, 0.1f, 0)).norm() < 1e-6f);
+}
+
+BOOST_AUTO_TEST_CASE(segment_networks_with_probes_read_them_and_refuse_a_batch_without) {
+  const TrainingData d = syntheticData(2, 0);
+  BatchOptions bo;
+  bo.points = 32;
+  SegmentBatch b;
+  makeSegmentBatch(d, {0, 1}, body(), bo, nullptr, b);
+  BOOST_TEST(b.probes.shape == nn::Shape({2, kSegT, kSceneProbes}));
+  NetConfig c;
+  c.points = 32, c.channels = 16, c.blocks = 1, c.probes = true;
+  BOOST_TEST(NetConfig::fromJson(c.toJson(), "t").probes);
+  NetConfig plain = c;
+  plain.probes = false;
+  BOOST_TEST(!NetConfig::fromJson(plain.toJson(), "t").probes);
+  BOOST_TEST(plain.toJson().find("scene_probes") == std::string::npos);  // old files keep their bytes
+  RouteNet route(c, 1);
+  PoseNet pose(c, 2);
+  const nn::Tensor y0 = predictSegments(route, pose, b);
+  SegmentBatch moved = b;
+  for (int i = 0; i < int(moved.probes.numel()); ++i) moved.probes.ptr()[i] += 0.5f;
+  const nn::Tensor y1 = predictSegments(route, pose, moved);
+  double diff = 0;
+  for (int i = 0; i < int(y0.numel()); ++i) diff = std::max(diff, double(std::abs(y0.ptr()[i] - y1.ptr()[i])));
+  BOOST_TEST(diff > 1e-5);
+  SegmentBatch none = b;
+  none.probes = nn::Tensor();
+  BOOST_CHECK_THROW(predictSegments(route, pose, none), lm::Error);
+  // a network without probes ignores them
+  RouteNet r2(plain, 1);
+  PoseNet p2(plain, 2);
+  const nn::Tensor z0 = predictSegments(r2, p2, b), z1 = predictSegments(r2, p2, moved);
+  BOOST_TEST(z0.data.isApprox(z1.data, 0.f));
+}
+
 BOOST_AUTO_TEST_CASE(ours_starts_at_linear_interpolation) {
   // the residual head is small at initialization: the untrained net is close to the baseline
   const TrainingData d = syntheticData(4, 0);

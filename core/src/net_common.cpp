@@ -28,6 +28,7 @@ std::string NetConfig::toJson() const {
   j["variant"] = netVariantName(variant);
   j["use_scene"] = useScene;
   j["route_t_only"] = routeTOnly;
+  if (probes) j["scene_probes"] = true;  // absent in files written before the probes
   j["points"] = points;
   j["channels"] = channels;
   j["blocks"] = blocks;
@@ -41,6 +42,7 @@ NetConfig NetConfig::fromJson(const std::string& json, const std::string& what) 
     c.variant = parseNetVariant(j.at("variant").get<std::string>(), what);
     c.useScene = j.at("use_scene").get<bool>();
     c.routeTOnly = j.value("route_t_only", false);
+    c.probes = j.value("scene_probes", false);
     c.points = j.at("points").get<int>();
     c.channels = j.at("channels").get<int>();
     c.blocks = j.at("blocks").get<int>();

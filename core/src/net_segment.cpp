@@ -24,6 +24,18 @@ std::vector<Var> withScene(std::vector<Var> xs, Var scene) {
   return xs;
 }
 int sceneDim(const NetConfig& c) { return c.useScene ? (c.variant == NetVariant::Paper ? 32 : 64) : 0; }
+bool usesProbes(const NetConfig& c) { return c.probes && c.useScene && c.variant == NetVariant::Ours; }
+int probeDim(const NetConfig& c) { return usesProbes(c) ? kSceneProbes : 0; }
+// Per-frame features, with the scene probes appended when the network reads them.
+Var frameFeatures(nn::Tape& t, const NetConfig& c, const SegmentBatch& b, std::vector<Var> xs) {
+  if (usesProbes(c)) {
+    if (!(b.probes.shape == nn::Shape{b.size(), kSegT, kSceneProbes}))
+      throw Error("segment network with scene probes: the batch has probes of shape " + b.probes.shape.str() + ", expected [" +
+                  std::to_string(b.size()) + ", 60, " + std::to_string(kSceneProbes) + "]");
+    xs.push_back(t.constant(b.probes));
+  }
+  return nn::concat(xs, 2);
+}
 }  // namespace
 
 // ------------------------------------------------------------------ RouteNet
@@ -37,7 +49,7 @@ RouteNet::RouteNet(const NetConfig& c, uint64_t seed) : cfg_(c) {
     lstm_ = nn::BiLSTM(ps_, "route.lstm", kRouteDim, 64, rng);
     head_ = nn::MLP(ps_, "route.head", {256 + sceneDim(c), 256, kSegT * out}, rng);
   } else {
-    dec_ = TemporalDecoder(ps_, "route.dec", kRouteDim + 3, 2 * kRouteDim + sceneDim(c), out, c.channels, c.blocks, rng);
+    dec_ = TemporalDecoder(ps_, "route.dec", kRouteDim + 3 + probeDim(c), 2 * kRouteDim + sceneDim(c), out, c.channels, c.blocks, rng);
   }
 }
 
@@ -55,7 +67,7 @@ Var RouteNet::forward(nn::Tape& t, const SegmentBatch& b) const {
     return y;
   }
   Var cond = nn::concat(withScene({nn::slice(start, 1, 0, kRouteDim), nn::slice(end, 1, 0, kRouteDim)}, scene), 1);
-  Var frame = nn::concat({interp, t.constant(timeFeatures(B))}, 2);
+  Var frame = frameFeatures(t, cfg_, b, {interp, t.constant(timeFeatures(B))});
   Var res = dec_(t, frame, cond);
   if (cfg_.routeTOnly) return nn::concat({nn::add(nn::slice(interp, 2, 0, 3), res), nn::slice(interp, 2, 3, 6)}, 2);
   return nn::add(interp, res);
@@ -73,7 +85,7 @@ PoseNet::PoseNet(const NetConfig& c, uint64_t seed) : cfg_(c) {
     routeProj_ = nn::Linear(ps_, "pose.route", kSegT * kRouteDim, 64, rng);
     head_ = nn::MLP(ps_, "pose.head", {1024 + sceneDim(c) + 64, 1024, kSegT * kPoseDimNet}, rng);
   } else {
-    dec_ = TemporalDecoder(ps_, "pose.dec", kPoseDimNet + kRouteDim + 3, 2 * kBodyVec + sceneDim(c), kPoseDimNet,
+    dec_ = TemporalDecoder(ps_, "pose.dec", kPoseDimNet + kRouteDim + 3 + probeDim(c), 2 * kBodyVec + sceneDim(c), kPoseDimNet,
                            c.channels, c.blocks, rng);
   }
 }
@@ -89,7 +101,7 @@ Var PoseNet::forward(nn::Tape& t, const SegmentBatch& b, Var route) const {
   }
   Var interp = nn::slice(t.constant(b.interp), 2, kRouteDim, kPoseDimNet);
   Var cond = nn::concat(withScene({start, end}, scene), 1);
-  Var frame = nn::concat({interp, route, t.constant(timeFeatures(B))}, 2);
+  Var frame = frameFeatures(t, cfg_, b, {interp, route, t.constant(timeFeatures(B))});
   return nn::add(interp, dec_(t, frame, cond));
 }
 

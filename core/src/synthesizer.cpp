@@ -389,6 +389,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   seg.target = nn::Tensor::zeros(nn::Shape{S, kSegT, kBodyVec});
   seg.points.resize(nn::Shape{S, PS, 3});
   seg.beta.resize(nn::Shape{S, kBetas});
+  seg.probes.resize(nn::Shape{S, kSegT, kSceneProbes});
   seg.index.assign(size_t(S), 0);
   seg.pairing.assign(size_t(S), 0);
   std::vector<CanonicalFrame> segFrames(static_cast<size_t>(S));
@@ -409,6 +410,13 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     std::copy_n(b.data(), kBodyVec, seg.end.ptr() + size_t(s) * kBodyVec);
     for (int k = 0; k < kSegT; ++k) std::copy_n(interp[size_t(k)].data(), kBodyVec, seg.interp.ptr() + (size_t(s) * kSegT + k) * kBodyVec);
     std::copy_n(rq.beta.data(), kBetas, seg.beta.ptr() + size_t(s) * kBetas);
+    // the scene's SDF around each interpolated frame (in the segment's frame, as in training)
+    sceneProbeFeatures(seg.interp.ptr() + size_t(s) * kSegT * kBodyVec, rest,
+                       [&](const Vec3& p) {
+                         const Vec3 w = segPaper ? p : fromCanonical(p, f.origin, f.headingDeg);
+                         return probeDistance(ps.sdf.distance(w), w.y() - ps.sdf.floorY());
+                       },
+                       seg.probes.ptr() + size_t(s) * kSegT * kSceneProbes);
     float* dst = seg.points.ptr() + size_t(s) * PS * 3;
     for (int q = 0; q < PS; ++q) {
       Vec3 c = pts.row(q).transpose();
@@ -417,6 +425,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     }
   }
   trace("segments.points", seg.points.ptr(), size_t(seg.points.numel()));
+  trace("segments.probes", seg.probes.ptr(), size_t(seg.probes.numel()));
   const nn::Tensor pred = method.predict(seg);
   trace("segments.pred", pred.ptr(), size_t(pred.numel()));
   if (pred.shape != seg.interp.shape)

@@ -162,6 +162,10 @@ void segmentRows(const SegmentBatch& b, int begin, int end, SegmentBatch& out) {
   rows(b.interp, out.interp);
   rows(b.points, out.points);
   rows(b.beta, out.beta);
+  if (b.probes.numel() > 0) rows(b.probes, out.probes);
+  else out.probes = nn::Tensor();
+  out.boxes.clear();
+  if (!b.boxes.empty()) out.boxes.assign(b.boxes.begin() + begin, b.boxes.begin() + end);
   out.index.assign(b.index.begin() + begin, b.index.begin() + end);
   out.pairing.assign(b.pairing.begin() + begin, b.pairing.begin() + end);
 }
@@ -273,7 +277,7 @@ void accumulateRecon(const BodyModel& model, const PosePrior& prior, const Segme
   };
   Points jp, vp, jt, vt, vpPrev, vtPrev;
   for (int i = 0; i < B; ++i) {
-    double et = 0, er = 0, ep = 0, ej = 0, ev = 0, e2 = 0;
+    double et = 0, er = 0, ep = 0, ej = 0, ev = 0, e2 = 0, ein = 0, edeep = 0;
     for (int k = 0; k < T; ++k) {
       const float* a = pred.ptr() + (size_t(i) * T + k) * kBodyVec;
       const float* g = b.target.ptr() + (size_t(i) * T + k) * kBodyVec;
@@ -289,10 +293,20 @@ void accumulateRecon(const BodyModel& model, const PosePrior& prior, const Segme
       pose(g, b.beta.ptr() + size_t(i) * kBetas, jt, vt);
       ej += (jp - jt).rowwise().norm().mean();
       ev += (vp - vt).rowwise().norm().mean();
+      if (size_t(i) < b.boxes.size() && !b.boxes[size_t(i)].empty()) {
+        int inside = 0;
+        float deepest = 0;
+        for (int q = 0; q < vp.rows(); ++q) {
+          const float sd = std::min(vp(q, 1), boxUnionSdf(b.boxes[size_t(i)], vp.row(q).transpose()));  // furniture and floor
+          inside += sd < 0, deepest = std::max(deepest, -sd);
+        }
+        ein += double(inside) / double(vp.rows()), edeep += deepest;
+      }
       if (k > 0) e2 += ((vp - vpPrev) - (vt - vtPrev)).rowwise().norm().mean();
     }
     m.l1t += et / T, m.l1r += er / T, m.l1p += ep / T;
     m.mpjpeMm += ej / T, m.mpvpeMm += ev / T, m.v2vMm += e2 / (T - 1);
+    m.insidePct += ein / T, m.deepestMm += edeep / T;
     m.segments++;
   }
 }
@@ -302,6 +316,7 @@ void finishRecon(ReconMetrics& m) {
   const double n = m.segments;
   m.l1t *= 100 / n, m.l1r *= 100 / n, m.l1p *= 100 / n;
   m.mpjpeMm *= 1000 / n, m.mpvpeMm *= 1000 / n, m.v2vMm *= 1000 / n;
+  m.insidePct *= 100 / n, m.deepestMm *= 1000 / n;
 }
 
 double parallelStep(const std::vector<nn::ParamStore*>& replicas, int batch,

@@ -191,6 +191,27 @@ void fillPoints(const float* src, int P, int count, nn::Rng* rng, const Vec3& or
 }
 }  // namespace
 
+Vec3 sceneProbePoint(const Vec3& pelvis, float headingRad, int q) {
+  static const float lateral[3] = {-0.25f, 0.f, 0.25f}, forward[4] = {-0.25f, 0.f, 0.25f, 0.5f},
+                     height[4] = {-0.8f, -0.45f, -0.15f, 0.2f};
+  const float c = pm::cos(headingRad), s = pm::sin(headingRad);
+  const float x = lateral[q % 3], z = forward[(q / 3) % 4], y = height[q / 12];
+  // rotationY(h) · (x, y, z): the body's forward axis is +Z at heading 0 (rotations.h)
+  return pelvis + Vec3(c * x + s * z, y, -s * x + c * z);
+}
+
+void sceneProbeFeatures(const float* interp, const Vec3& restPelvis, const std::function<float(const Vec3&)>& sdf, float* out) {
+  for (int k = 0; k < kSegmentFrames - 2; ++k) {
+    const float* v = interp + size_t(k) * kBodyVec;
+    const Vec3 pelvis = restPelvis + Vec3(v[0], v[1], v[2]);
+    const float h = headingOf<float>(rot6dToMatrix<float>(v + 3));
+    for (int q = 0; q < kSceneProbes; ++q) {
+      const float d = sdf(sceneProbePoint(pelvis, h, q));
+      out[size_t(k) * kSceneProbes + size_t(q)] = std::min(0.5f, std::max(-0.2f, std::isfinite(d) ? d : 0.5f)) / 0.25f;
+    }
+  }
+}
+
 void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const BodyModel& model,
                       const BatchOptions& o, nn::Rng* rng, SegmentBatch& batch) {
   const int B = int(idx.size()), T = kSegmentFrames - 2, P = std::min(o.points, d.points);
@@ -202,6 +223,8 @@ void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const 
   batch.interp.resize(nn::Shape{B, T, kBodyVec});
   batch.points.resize(nn::Shape{B, P, 3});
   batch.beta.resize(nn::Shape{B, kBetas});
+  batch.probes.resize(nn::Shape{B, T, kSceneProbes});
+  batch.boxes.resize(size_t(B));
   BodyWorkspace ws = makeWorkspace(model);
   std::vector<BodyVec> frames(kSegmentFrames), interp;
   for (int i = 0; i < B; ++i) {
@@ -222,6 +245,14 @@ void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const 
       std::copy_n(interp[size_t(f)].data(), kBodyVec, batch.interp.ptr() + (size_t(i) * T + f) * kBodyVec);
     }
     std::copy_n(s.beta.data(), kBetas, batch.beta.ptr() + size_t(i) * kBetas);
+    batch.boxes[size_t(i)].clear();
+    if (size_t(k) < s.recipes.size())
+      for (const OrientedBox& ob : d.recipeBoxes.at(size_t(s.recipes[size_t(k)])))
+        batch.boxes[size_t(i)].push_back(o.world ? ob : boxToCanonical(ob, s.frame.origin, s.frame.headingDeg));
+    const auto& bx = batch.boxes[size_t(i)];
+    sceneProbeFeatures(batch.interp.ptr() + size_t(i) * T * kBodyVec, restPelvis(model, s.beta, ws),
+                       [&](const Vec3& p) { return probeDistance(std::min(p.y(), boxUnionSdf(bx, p)), p.y()); },
+                       batch.probes.ptr() + size_t(i) * T * kSceneProbes);
     fillPoints(d.segmentPoints.data() + s.pointOffset[size_t(k)], d.points, P, rng, s.frame.origin, s.frame.headingDeg,
                o.world, batch.points.ptr() + size_t(i) * P * 3);
   }

@@ -37,6 +37,7 @@ struct NetConfig {
   NetVariant variant = NetVariant::Ours;
   bool useScene = true;        ///< false: the no-scene ablation (scene feature omitted)
   bool routeTOnly = false;     ///< RouteNet ablation: predicts t only, r is slerped
+  bool probes = false;         ///< ours RouteNet / PoseNet with useScene: per-frame scene probes (SegmentBatch::probes) too
   int points = 512;            ///< crop points fed to the PointNet
   int channels = 128;          ///< ours: temporal channels
   int blocks = 4;              ///< ours: residual temporal blocks (dilations 1, 2, 4, 8, …)

@@ -90,9 +90,15 @@ struct ReconMetrics {
   double l1t = 0, l1r = 0, l1p = 0;  ///< mean L1 × 100 over the 60 in-between frames
   double mpjpeMm = 0, mpvpeMm = 0;   ///< mean per-joint (22 body joints) / per-vertex error, mm
   double v2vMm = 0;                  ///< neighbour v2v: mean error of the per-frame vertex displacement, mm
+  /// In the paired scene (b.boxes and the floor y = 0; design §8's in-scene view of the same
+  /// frames): vertices with SDF < 0 (%, mean over frames) and the deepest vertex per frame (mm,
+  /// mean over frames).
+  double insidePct = 0, deepestMm = 0;
 };
 /// Compares predictions [B, 60, 65] with b.target (both decoded with the prior, posed with β of
 /// each sample; frames of the batch's frame). Accumulates into m (call finishRecon at the end).
+/// The scene terms use every vertexStride-th vertex of the prediction against b.boxes (left 0 when
+/// the batch has no boxes).
 void accumulateRecon(const BodyModel& model, const PosePrior& prior, const SegmentBatch& b, const nn::Tensor& pred,
                      ReconMetrics& m, int vertexStride = 4);
 void finishRecon(ReconMetrics& m);

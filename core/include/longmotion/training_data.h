@@ -8,6 +8,8 @@
 //   world      the recipe's world frame = the clip's motion-capture frame, nothing normalized —
 //              what the reference implementation fed its networks (the `paper` variant).
 #pragma once
+#include <functional>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -77,15 +79,39 @@ void interpolateSegment(const BodyVec& start, const BodyVec& end, std::vector<Bo
 /// world = true maps bodies and points into the recipe world (paper variant).
 struct SegmentBatch {
   nn::Tensor start, end, target, interp, points, beta;
+  nn::Tensor probes;  ///< [B, 60, kSceneProbes] sceneProbeFeatures of each row (the `ours` networks' per-frame scene input)
   std::vector<int> index, pairing;
+  std::vector<std::vector<OrientedBox>> boxes;  ///< per sample: its pairing's recipe boxes (batch frame), for scene metrics
   int size() const { return int(index.size()); }
 };
+/// Scene probes: the scene's signed distance at kSceneProbes points around each in-between frame's
+/// interpolated pelvis, laid out in that frame's heading — lateral −0.25 / 0 / 0.25 m × forward
+/// −0.25 / 0 / 0.25 / 0.5 m × height −0.8 / −0.45 / −0.15 / +0.2 m from the pelvis — clamped to
+/// [−0.2, 0.5] m and divided by 0.25. A PointNet's one global crop feature says little the start
+/// and end bodies do not (eval recon: swapping two segments' crops moved MPJPE by 0.2 mm); the
+/// probes say, frame by frame, where the seat and the table edge are around the body.
+constexpr int kSceneProbes = 48;
+/// interp: the 60 in-between frames × 65 (the batch's frame); restPelvis: J0(β); sdf: signed
+/// distance of a point given in that frame (negative inside; use probeDistance). Writes 60 ×
+/// kSceneProbes floats.
+void sceneProbeFeatures(const float* interp, const Vec3& restPelvis, const std::function<float(const Vec3&)>& sdf, float* out);
+/// What a probe reads: the scene's signed distance where something other than the floor is nearer
+/// than the floor by 2 cm, else +inf (free). The floor is already in t (the frames stand on it), and
+/// probes that read it let the networks key on the pelvis height instead of the furniture (with the
+/// floor: locomotion MPJPE 70.9 mm against 68.3 without any scene input). The same rule in training
+/// (exact box SDF) and synthesis (voxel SDF), so both see the same thing.
+inline float probeDistance(float sceneSdf, float heightAboveFloor) {
+  return sceneSdf < heightAboveFloor - 0.02f ? sceneSdf : std::numeric_limits<float>::infinity();
+}
+/// The probe point q (0 ≤ q < kSceneProbes) of a pelvis position and heading (radians).
+Vec3 sceneProbePoint(const Vec3& pelvis, float headingRad, int q);
+
 struct BatchOptions {
   int points = 512;     ///< crop points used (≤ stored P): a random subset when rng is given, else every (P / points)-th
   bool world = false;
 };
 /// Fills batch from the samples idx[0..n) with pairing k per sample (pairing[i] < 0: drawn from
-/// rng). rng null → deterministic choice (pairing 0, strided points). `pelvis` supplies J0(β) per
+/// rng); probes from the pairing's recipe boxes and the floor (y = 0). rng null → deterministic choice (pairing 0, strided points). `pelvis` supplies J0(β) per
 /// sample (needed when world = true).
 void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const BodyModel& model,
                       const BatchOptions& o, nn::Rng* rng, SegmentBatch& batch);
