@@ -160,7 +160,7 @@ int evalRecon(const std::vector<std::string>& argv) {
             const auto& bx = db.boxes[size_t(j)];
             sceneProbeFeatures(b.interp.ptr() + size_t(j) * kSegT * kBodyVec,
                                restPelvis(body, d.segments[size_t(part[size_t(j)])].beta, ws),
-                               [&](const Vec3& p) { return probeDistance(std::min(p.y(), boxUnionSdf(bx, p)), p.y()); },
+                               [&](const Vec3& p) { return std::min(p.y(), boxUnionSdf(bx, p)); },
                                b.probes.ptr() + size_t(j) * kSegT * kSceneProbes);
           }
         }

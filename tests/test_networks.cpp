@@ -313,7 +313,7 @@ BOOST_AUTO_TEST_CASE(recon_metrics_zero_for_the_truth_and_scene_terms_follow_the
   BOOST_TEST(out.deepestMm == 0.0);
 }
 
-BOOST_AUTO_TEST_CASE(scene_probes_ignore_the_floor_and_turn_with_the_body) {
+BOOST_AUTO_TEST_CASE(scene_probes_read_the_floor_and_turn_with_the_body) {
   const Vec3 rest(0, 0.9f, 0);
   auto frames = [](float heading, const Vec3& t) {
     std::vector<float> v(size_t(kSegT) * kBodyVec, 0.f);
@@ -325,21 +325,15 @@ BOOST_AUTO_TEST_CASE(scene_probes_ignore_the_floor_and_turn_with_the_body) {
     return v;
   };
   std::vector<float> out(size_t(kSegT) * kSceneProbes);
-  // the floor alone reads free (0.5 m / 0.25) at every probe: probes see what is not the floor
-  sceneProbeFeatures(frames(0.3f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return probeDistance(p.y(), p.y()); },
-                     out.data());
+  // the floor alone: a probe is its height above the floor, clamped to [-0.2, 0.5] m, / 0.25
+  sceneProbeFeatures(frames(0.3f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return p.y(); }, out.data());
+  const float expect[4] = {0.1f / 0.25f, 0.45f / 0.25f, 2.f, 2.f};  // pelvis 0.9 m: heights 0.1, 0.45, 0.75, 1.1
   for (int k : {0, 59})
-    for (int q = 0; q < kSceneProbes; ++q) BOOST_TEST(out[size_t(k) * kSceneProbes + q] == 2.f);
-  // a raw distance: clamped to [-0.2, 0.5] m and scaled by 1 / 0.25
-  std::vector<float> raw(size_t(kSegT) * kSceneProbes);
-  sceneProbeFeatures(frames(0.f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return p.y() - 0.6f; }, raw.data());
-  const float expect[4] = {-0.2f / 0.25f, -0.15f / 0.25f, 0.15f / 0.25f, 0.5f / 0.25f};  // heights 0.1, 0.45, 0.75, 1.1 above 0.6
-  for (int q = 0; q < kSceneProbes; ++q) BOOST_TEST(raw[size_t(q)] == expect[q / 12], boost::test_tools::tolerance(1e-5f));
-  // probeDistance: furniture nearer than the floor (by 2 cm) reads, the floor and NaN-free far space do not
-  BOOST_TEST(probeDistance(0.1f, 0.5f) == 0.1f);
-  BOOST_TEST(probeDistance(-0.05f, 0.4f) == -0.05f);
-  BOOST_TEST(std::isinf(probeDistance(0.3f, 0.3f)));
-  BOOST_TEST(std::isinf(probeDistance(0.29f, 0.3f)));
+    for (int q = 0; q < kSceneProbes; ++q) BOOST_TEST(out[size_t(k) * kSceneProbes + q] == expect[q / 12], boost::test_tools::tolerance(1e-5f));
+  // NaN reads as free space
+  sceneProbeFeatures(frames(0.f, Vec3::Zero()).data(), rest, [](const Vec3&) { return std::nanf(""); }, out.data());
+  BOOST_TEST(out[0] == 2.f);
+  sceneProbeFeatures(frames(0.3f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return p.y(); }, out.data());
   // a box 0.4 m in front of the pelvis: the same probe values whatever the heading, box turned alike
   auto withBox = [&](float h) {
     OrientedBox b;
@@ -348,8 +342,7 @@ BOOST_AUTO_TEST_CASE(scene_probes_ignore_the_floor_and_turn_with_the_body) {
     b.headingDeg = h * 180.f / 3.14159265358979f;
     std::vector<OrientedBox> boxes{b};
     std::vector<float> o(size_t(kSegT) * kSceneProbes);
-    sceneProbeFeatures(frames(h, Vec3::Zero()).data(), rest,
-                       [&](const Vec3& p) { return probeDistance(std::min(p.y(), boxUnionSdf(boxes, p)), p.y()); }, o.data());
+    sceneProbeFeatures(frames(h, Vec3::Zero()).data(), rest, [&](const Vec3& p) { return std::min(p.y(), boxUnionSdf(boxes, p)); }, o.data());
     return o;
   };
   const auto a = withBox(0.f), c = withBox(2.1f);

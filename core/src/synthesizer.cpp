@@ -412,10 +412,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     std::copy_n(rq.beta.data(), kBetas, seg.beta.ptr() + size_t(s) * kBetas);
     // the scene's SDF around each interpolated frame (in the segment's frame, as in training)
     sceneProbeFeatures(seg.interp.ptr() + size_t(s) * kSegT * kBodyVec, rest,
-                       [&](const Vec3& p) {
-                         const Vec3 w = segPaper ? p : fromCanonical(p, f.origin, f.headingDeg);
-                         return probeDistance(ps.sdf.distance(w), w.y() - ps.sdf.floorY());
-                       },
+                       [&](const Vec3& p) { return ps.sdf.distance(segPaper ? p : fromCanonical(p, f.origin, f.headingDeg)); },
                        seg.probes.ptr() + size_t(s) * kSegT * kSceneProbes);
     float* dst = seg.points.ptr() + size_t(s) * PS * 3;
     for (int q = 0; q < PS; ++q) {

@@ -251,7 +251,7 @@ void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const 
         batch.boxes[size_t(i)].push_back(o.world ? ob : boxToCanonical(ob, s.frame.origin, s.frame.headingDeg));
     const auto& bx = batch.boxes[size_t(i)];
     sceneProbeFeatures(batch.interp.ptr() + size_t(i) * T * kBodyVec, restPelvis(model, s.beta, ws),
-                       [&](const Vec3& p) { return probeDistance(std::min(p.y(), boxUnionSdf(bx, p)), p.y()); },
+                       [&](const Vec3& p) { return std::min(p.y(), boxUnionSdf(bx, p)); },
                        batch.probes.ptr() + size_t(i) * T * kSceneProbes);
     fillPoints(d.segmentPoints.data() + s.pointOffset[size_t(k)], d.points, P, rng, s.frame.origin, s.frame.headingDeg,
                o.world, batch.points.ptr() + size_t(i) * P * 3);

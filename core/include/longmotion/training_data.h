@@ -9,7 +9,6 @@
 //              what the reference implementation fed its networks (the `paper` variant).
 #pragma once
 #include <functional>
-#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -89,20 +88,12 @@ struct SegmentBatch {
 /// −0.25 / 0 / 0.25 / 0.5 m × height −0.8 / −0.45 / −0.15 / +0.2 m from the pelvis — clamped to
 /// [−0.2, 0.5] m and divided by 0.25. A PointNet's one global crop feature says little the start
 /// and end bodies do not (eval recon: swapping two segments' crops moved MPJPE by 0.2 mm); the
-/// probes say, frame by frame, where the seat and the table edge are around the body.
+/// probes say, frame by frame, where the seat, the table edge and the floor are around the body.
+/// (Probes that ignore the floor — furniture only — were worse: 2 members 136.2 mm against 132.3.)
 constexpr int kSceneProbes = 48;
 /// interp: the 60 in-between frames × 65 (the batch's frame); restPelvis: J0(β); sdf: signed
-/// distance of a point given in that frame (negative inside; use probeDistance). Writes 60 ×
-/// kSceneProbes floats.
+/// distance of a point given in that frame (negative inside). Writes 60 × kSceneProbes floats.
 void sceneProbeFeatures(const float* interp, const Vec3& restPelvis, const std::function<float(const Vec3&)>& sdf, float* out);
-/// What a probe reads: the scene's signed distance where something other than the floor is nearer
-/// than the floor by 2 cm, else +inf (free). The floor is already in t (the frames stand on it), and
-/// probes that read it let the networks key on the pelvis height instead of the furniture (with the
-/// floor: locomotion MPJPE 70.9 mm against 68.3 without any scene input). The same rule in training
-/// (exact box SDF) and synthesis (voxel SDF), so both see the same thing.
-inline float probeDistance(float sceneSdf, float heightAboveFloor) {
-  return sceneSdf < heightAboveFloor - 0.02f ? sceneSdf : std::numeric_limits<float>::infinity();
-}
 /// The probe point q (0 ≤ q < kSceneProbes) of a pelvis position and heading (radians).
 Vec3 sceneProbePoint(const Vec3& pelvis, float headingRad, int q);
 
