@@ -76,9 +76,9 @@ int evalRecon(const std::vector<std::string>& argv) {
     std::vector<std::shared_ptr<PoseNet>> pose;
     std::unique_ptr<BaseNet> base;
     bool interp = false;
-    size_t firstOnly = 0;
-    bool truth = false;  // the motion capture itself: the scene columns' reference
-    bool swapScene = false;  // the same networks fed another segment's crop: does the prediction use the scene?  // > 0: only the first member of route / pose (an ensemble's member alone)
+    size_t firstOnly = 0;    // > 0: only the first member of route / pose (an ensemble's member alone)
+    bool truth = false;      // the motion capture itself: the scene columns' reference
+    bool swapScene = false;  // the same networks fed another segment's scene: does the prediction use it?
   };
   std::vector<Method> methods;
   {
@@ -160,7 +160,7 @@ int evalRecon(const std::vector<std::string>& argv) {
             const auto& bx = db.boxes[size_t(j)];
             sceneProbeFeatures(b.interp.ptr() + size_t(j) * kSegT * kBodyVec,
                                restPelvis(body, d.segments[size_t(part[size_t(j)])].beta, ws),
-                               [&](const Vec3& p) { return std::min(p.y(), boxUnionSdf(bx, p)); },
+                               [&](const Vec3& p) { return recipeSceneSdf(bx, p); },
                                b.probes.ptr() + size_t(j) * kSegT * kSceneProbes);
           }
         }

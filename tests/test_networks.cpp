@@ -333,7 +333,7 @@ BOOST_AUTO_TEST_CASE(scene_probes_read_the_floor_and_turn_with_the_body) {
   // NaN reads as free space
   sceneProbeFeatures(frames(0.f, Vec3::Zero()).data(), rest, [](const Vec3&) { return std::nanf(""); }, out.data());
   BOOST_TEST(out[0] == 2.f);
-  sceneProbeFeatures(frames(0.3f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return p.y(); }, out.data());
+  sceneProbeFeatures(frames(0.3f, Vec3::Zero()).data(), rest, [](const Vec3& p) { return p.y(); }, out.data());  // floor only again: the reference below
   // a box 0.4 m in front of the pelvis: the same probe values whatever the heading, box turned alike
   auto withBox = [&](float h) {
     OrientedBox b;
@@ -342,7 +342,7 @@ BOOST_AUTO_TEST_CASE(scene_probes_read_the_floor_and_turn_with_the_body) {
     b.headingDeg = h * 180.f / 3.14159265358979f;
     std::vector<OrientedBox> boxes{b};
     std::vector<float> o(size_t(kSegT) * kSceneProbes);
-    sceneProbeFeatures(frames(h, Vec3::Zero()).data(), rest, [&](const Vec3& p) { return std::min(p.y(), boxUnionSdf(boxes, p)); }, o.data());
+    sceneProbeFeatures(frames(h, Vec3::Zero()).data(), rest, [&](const Vec3& p) { return recipeSceneSdf(boxes, p); }, o.data());
     return o;
   };
   const auto a = withBox(0.f), c = withBox(2.1f);

@@ -297,7 +297,7 @@ void accumulateRecon(const BodyModel& model, const PosePrior& prior, const Segme
         int inside = 0;
         float deepest = 0;
         for (int q = 0; q < vp.rows(); ++q) {
-          const float sd = std::min(vp(q, 1), boxUnionSdf(b.boxes[size_t(i)], vp.row(q).transpose()));  // furniture and floor
+          const float sd = recipeSceneSdf(b.boxes[size_t(i)], vp.row(q).transpose());
           inside += sd < 0, deepest = std::max(deepest, -sd);
         }
         ein += double(inside) / double(vp.rows()), edeep += deepest;

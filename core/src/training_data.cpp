@@ -212,6 +212,17 @@ void sceneProbeFeatures(const float* interp, const Vec3& restPelvis, const std::
   }
 }
 
+namespace {
+// A pairing's recipe boxes in a sample's batch frame (canonical, or the recipe's world).
+void boxesOf(const TrainingData& d, const std::vector<int>& recipes, int k, const CanonicalFrame& f, bool world,
+             std::vector<OrientedBox>& out) {
+  out.clear();
+  if (size_t(k) >= recipes.size()) return;
+  for (const OrientedBox& ob : d.recipeBoxes.at(size_t(recipes[size_t(k)])))
+    out.push_back(world ? ob : boxToCanonical(ob, f.origin, f.headingDeg));
+}
+}  // namespace
+
 void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const BodyModel& model,
                       const BatchOptions& o, nn::Rng* rng, SegmentBatch& batch) {
   const int B = int(idx.size()), T = kSegmentFrames - 2, P = std::min(o.points, d.points);
@@ -231,8 +242,8 @@ void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const 
     const SegmentSample& s = d.segments.at(size_t(idx[size_t(i)]));
     const int k = rng ? int(rng->next() % uint64_t(d.pairings)) : 0;
     batch.pairing[size_t(i)] = k;
+    const Vec3 rest = restPelvis(model, s.beta, ws);
     if (o.world) {
-      const Vec3 rest = restPelvis(model, s.beta, ws);
       for (int f = 0; f < kSegmentFrames; ++f) frames[size_t(f)] = bodyVecToWorld(s.frames[size_t(f)], s.frame, rest);
     } else {
       frames = s.frames;
@@ -245,13 +256,9 @@ void makeSegmentBatch(const TrainingData& d, const std::vector<int>& idx, const 
       std::copy_n(interp[size_t(f)].data(), kBodyVec, batch.interp.ptr() + (size_t(i) * T + f) * kBodyVec);
     }
     std::copy_n(s.beta.data(), kBetas, batch.beta.ptr() + size_t(i) * kBetas);
-    batch.boxes[size_t(i)].clear();
-    if (size_t(k) < s.recipes.size())
-      for (const OrientedBox& ob : d.recipeBoxes.at(size_t(s.recipes[size_t(k)])))
-        batch.boxes[size_t(i)].push_back(o.world ? ob : boxToCanonical(ob, s.frame.origin, s.frame.headingDeg));
+    boxesOf(d, s.recipes, k, s.frame, o.world, batch.boxes[size_t(i)]);
     const auto& bx = batch.boxes[size_t(i)];
-    sceneProbeFeatures(batch.interp.ptr() + size_t(i) * T * kBodyVec, restPelvis(model, s.beta, ws),
-                       [&](const Vec3& p) { return std::min(p.y(), boxUnionSdf(bx, p)); },
+    sceneProbeFeatures(batch.interp.ptr() + size_t(i) * T * kBodyVec, rest, [&](const Vec3& p) { return recipeSceneSdf(bx, p); },
                        batch.probes.ptr() + size_t(i) * T * kSceneProbes);
     fillPoints(d.segmentPoints.data() + s.pointOffset[size_t(k)], d.points, P, rng, s.frame.origin, s.frame.headingDeg,
                o.world, batch.points.ptr() + size_t(i) * P * 3);
@@ -280,10 +287,7 @@ void makeSubgoalBatch(const TrainingData& d, const std::vector<int>& idx, const 
     const float h = headingOf<float>(rot6dToMatrix<float>(b.data() + 3));
     cvaeCondition(batch.cond.ptr() + size_t(i) * kCvaeCondDim, pelvis.x(), pelvis.z(), h, s.state);
     batch.state[size_t(i)] = s.state;
-    const auto& world = d.recipeBoxes.at(size_t(s.recipes[size_t(k)]));
-    batch.boxes[size_t(i)].clear();
-    for (const OrientedBox& ob : world)
-      batch.boxes[size_t(i)].push_back(o.world ? ob : boxToCanonical(ob, s.frame.origin, s.frame.headingDeg));
+    boxesOf(d, s.recipes, k, s.frame, o.world, batch.boxes[size_t(i)]);
     fillPoints(d.subgoalPoints.data() + s.pointOffset[size_t(k)], d.points, P, rng, s.frame.origin, s.frame.headingDeg,
                o.world, batch.points.ptr() + size_t(i) * P * 3);
   }

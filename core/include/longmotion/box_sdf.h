@@ -5,6 +5,7 @@
 // contact terms of SubgoalCVAE training (design §9) run in the graph without a voxel grid per
 // sample (332 recipes × ~40 MB would not fit).
 #pragma once
+#include <algorithm>
 #include <vector>
 
 #include "longmotion/common.h"
@@ -33,6 +34,12 @@ OrientedBox boxToCanonical(const OrientedBox& b, const Vec3& origin, float headi
 float boxSdf(const OrientedBox& b, const Vec3& p, Vec3* gradient = nullptr);
 /// Union: min over boxes (+inf and zero gradient for an empty list). `which` receives the argmin.
 float boxUnionSdf(const std::vector<OrientedBox>& boxes, const Vec3& p, Vec3* gradient = nullptr, int* which = nullptr);
+
+/// The SDF of a recipe scene: its boxes and the floor plane y = 0 (the recipe's world, and every
+/// canonical frame, stand on it). What the scene probes read in training and eval recon scores.
+inline float recipeSceneSdf(const std::vector<OrientedBox>& boxes, const Vec3& p) {
+  return std::min(p.y(), boxUnionSdf(boxes, p));
+}
 
 /// Top (centre.y + half.y) of the seat box (OrientedBox::seat) whose footprint is horizontally
 /// nearest (x, z) — a recipe can hold several seats and distractors; NaN when it has none.
