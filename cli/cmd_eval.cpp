@@ -409,8 +409,13 @@ int evalAll(const std::vector<std::string>& argv) {
   auto posePaper = loadNetIfExists<PoseNet>(models + "/pose_paper.safetensors", "pose");
   auto baseOurs = loadNetIfExists<BaseNet>(models + "/base_ours.safetensors", "base");
   auto basePaper = loadNetIfExists<BaseNet>(models + "/base_paper.safetensors", "base");
-  auto routeNoScene = loadNetIfExists<RouteNet>(models + "/route_ours_noscene.safetensors", "route");
-  auto poseNoScene = loadNetIfExists<PoseNet>(models + "/pose_ours_noscene.safetensors", "pose");
+  auto routeNoSceneFile = loadNetIfExists<RouteNet>(models + "/route_ours_noscene.safetensors", "route");
+  auto poseNoSceneFile = loadNetIfExists<PoseNet>(models + "/pose_ours_noscene.safetensors", "pose");
+  const RouteNet* routeNoScene = routeNoSceneFile.get();
+  const PoseNet* poseNoScene = poseNoSceneFile.get();
+  for (size_t k = 0; (!routeNoScene || !poseNoScene) && k < sm.routes.size(); ++k)
+    if (!sm.routes[k]->config().useScene)  // the committed ours holds its no-scene members (models/README.md)
+      routeNoScene = sm.routes[k].get(), poseNoScene = sm.poses[k].get();
   auto routeTOnly = loadNetIfExists<RouteNet>(models + "/route_ours_tonly.safetensors", "route");
   std::vector<std::string> missing;
   if (!routePaper || !posePaper) missing.push_back("route_paper/pose_paper");

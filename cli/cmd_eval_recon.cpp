@@ -87,33 +87,58 @@ int evalRecon(const std::vector<std::string>& argv) {
     methods.push_back(std::move(gt));
   }
   methods.push_back(Method{"linear interpolation", {}, {}, nullptr, true});
+  using Routes = std::vector<std::shared_ptr<RouteNet>>;
+  using Poses = std::vector<std::shared_ptr<PoseNet>>;
+  // an ensemble's row, its first pair alone (ablations are single networks: like with like) and,
+  // when it reads the scene, the same networks given other segments' scenes
+  auto addEnsemble = [&](const std::string& label, const std::string& members, const Routes& rs, const Poses& ps) {
+    methods.push_back(Method{label + " (" + members + ")", rs, ps, nullptr, false});
+    if (rs.size() < 2) return;
+    methods.push_back(Method{label + ", member 1 alone", {rs[0]}, {ps[0]}, nullptr, false});
+    bool scene = false;
+    for (auto& r : rs) scene = scene || r->config().useScene;
+    if (!scene) return;
+    Method swapped{label + " (" + members + "), scene of other segments", rs, ps, nullptr, false};
+    swapped.swapScene = true;
+    methods.push_back(std::move(swapped));
+  };
+  bool oursHoldsNoScene = false;  // the committed ours ensemble: members with and without scene input
   auto addPair = [&](const std::string& label, const std::string& r, const std::string& p) {
-    auto rs = loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route");
-    auto qs = loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose");
-    Method m{label, {std::make_move_iterator(rs.begin()), std::make_move_iterator(rs.end())},
-             {std::make_move_iterator(qs.begin()), std::make_move_iterator(qs.end())}, nullptr, false};
-    if (m.route.empty() || m.pose.empty()) return;
-    if (m.route.size() != m.pose.size() && m.route.size() > 1 && m.pose.size() > 1)
-      throw Error(models + ": " + r + " has " + std::to_string(m.route.size()) + " members, " + p + " " + std::to_string(m.pose.size()));
-    const size_t K = std::max(m.route.size(), m.pose.size());
-    if (K > 1 && m.route.size() == K && m.pose.size() == K) {
-      // the first pair alone too: ablations are single networks, compare like with like
-      Method one{label + ", member 1 alone", {m.route[0]}, {m.pose[0]}, nullptr, false, 1};
-      Method swapped{label + " (" + std::to_string(K) + " members), scene of other segments", m.route, m.pose, nullptr, false};
-      swapped.swapScene = m.route[0]->config().useScene;
-      methods.push_back(std::move(m));
-      methods.back().name = label + " (" + std::to_string(K) + " members)";
-      methods.push_back(std::move(one));
-      if (swapped.swapScene) methods.push_back(std::move(swapped));
-    } else {
+    auto rl = loadNetMembersIfExists<RouteNet>(models + "/" + r + ".safetensors", "route");
+    auto ql = loadNetMembersIfExists<PoseNet>(models + "/" + p + ".safetensors", "pose");
+    Routes rs{std::make_move_iterator(rl.begin()), std::make_move_iterator(rl.end())};
+    Poses ps{std::make_move_iterator(ql.begin()), std::make_move_iterator(ql.end())};
+    if (rs.empty() || ps.empty()) return;
+    if (rs.size() != ps.size() && rs.size() > 1 && ps.size() > 1)
+      throw Error(models + ": " + r + " has " + std::to_string(rs.size()) + " members, " + p + " " + std::to_string(ps.size()));
+    if (rs.size() != ps.size()) {
       // a single-network ablation against an ensemble (t only + ours' PoseNet): its first member
-      m.firstOnly = 1;
+      Method m{label, {rs[0]}, {ps[0]}, nullptr, false, 1};
       methods.push_back(std::move(m));
+      return;
     }
+    Routes rScene, rFree;
+    Poses pScene, pFree;
+    for (size_t k = 0; k < rs.size(); ++k) {
+      if (rs[k]->config().useScene != ps[k]->config().useScene)
+        throw Error(models + ": " + r + " and " + p + " member " + std::to_string(k + 1) + " differ in scene input (not a trained pair)");
+      (rs[k]->config().useScene ? rScene : rFree).push_back(rs[k]);
+      (rs[k]->config().useScene ? pScene : pFree).push_back(ps[k]);
+    }
+    const std::string K = std::to_string(rs.size()) + " members";
+    if (rScene.empty() || rFree.empty()) {
+      addEnsemble(label, K, rs, ps);
+      return;
+    }
+    // mixed: the whole ensemble, then each half alone (the no-scene half is the no-scene ablation)
+    addEnsemble(label, K + ": " + std::to_string(rScene.size()) + " with scene input, " + std::to_string(rFree.size()) + " without", rs, ps);
+    methods.push_back(Method{label + ", its " + std::to_string(rScene.size()) + " members with scene input", rScene, pScene, nullptr, false});
+    addEnsemble("ours, no scene", std::to_string(rFree.size()) + " members", rFree, pFree);
+    oursHoldsNoScene = true;
   };
   addPair("paper RouteNet + PoseNet", "route_paper", "pose_paper");
   addPair("ours RouteNet + PoseNet", "route_ours", "pose_ours");
-  addPair("ours, no scene", "route_ours_noscene", "pose_ours_noscene");
+  if (!oursHoldsNoScene) addPair("ours, no scene", "route_ours_noscene", "pose_ours_noscene");
   addPair("ours, RouteNet t only", "route_ours_tonly", "pose_ours");
   for (const std::string v : {"paper", "ours"}) {
     Method m{v + " BaseNet", {}, {}, loadNetIfExists<BaseNet>(models + "/base_" + v + ".safetensors", "base"), false};

@@ -345,6 +345,9 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
         throw Error("train " + name + ": " + rpath + " has " + std::to_string(members.size()) + " members, expected " +
                     std::to_string(std::max(1, o.members)));
       frozen = std::move(members[size_t(k)]);
+      if (frozen->config().useScene != cfg.useScene)
+        throw Error("train " + name + ": RouteNet member " + std::to_string(k + 1) + " of " + rpath + (cfg.useScene ? " has no" : " has") +
+                    " scene input, unlike this PoseNet (a mixed ensemble is packed from separately trained pairs: train all, train pack)");
     }
     poses = makeReplicas<PoseNet>(cfg, o.threads, netSeed);
     L.replicas = storesOf(poses);
@@ -597,6 +600,21 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     results.push_back(trainSegmentNet("pose", paper, d, body));
     results.push_back(trainSegmentMembers("route", noScene, d, body));
     results.push_back(trainSegmentMembers("pose", noScene, d, body));
+    // the committed ours: the members with scene input and those without in one ensemble (each
+    // group is better where the other is worse — sit / stand vs locomotion and jumps; models/README.md)
+    for (const std::string k : {"route", "pose"}) {
+      std::vector<std::string> paths;
+      for (const std::string file : {k + "_ours.safetensors", k + "_ours_noscene.safetensors"})
+        for (const auto& r : results)
+          if (r.contains("out") && r["out"] == o.out + "/" + file) {
+            if (r.contains("members"))
+              for (const auto& m : r["members"]) paths.push_back(m["out"].get<std::string>());
+            else
+              paths.push_back(r["out"].get<std::string>());  // --members 1: the plain file
+          }
+      packNetMembers(paths, o.out + "/" + k + "_ours.safetensors");
+      std::fprintf(stderr, "train all: %s_ours.safetensors = %zu members (with and without scene input)\n", k.c_str(), paths.size());
+    }
     results.push_back(trainSegmentNet("base", ours, d, body));
     results.push_back(trainSegmentNet("base", paper, d, body));
     results.push_back(trainCvae(paper, d, body, prior));
@@ -627,9 +645,11 @@ int trainPack(const std::vector<std::string>& argv) {
   if (argv.empty() || argv[0] == "--help" || argv[0] == "-h") {
     std::printf(
         "usage: longmotion train pack --out FILE [--store q8|f16|f32] MEMBER.safetensors...\n"
-        "  Packs network files of one kind and config (each trained alone, e.g. with --seed S, S+1, ...)\n"
-        "  into one ensemble file whose members synthesis averages (what `train route --members K`\n"
-        "  writes). PoseNet member k must have been trained on RouteNet member k. Default store q8.\n");
+        "  Packs network files of one kind (each trained alone, e.g. with --seed S, S+1, ..., or ensembles:\n"
+        "  all their members, in order) into one ensemble file whose members synthesis averages (what\n"
+        "  `train route --members K` writes). Members may differ in config (e.g. with and without scene\n"
+        "  input, as the committed ours), not in variant or crop points. PoseNet member k must have been\n"
+        "  trained on RouteNet member k: pack both files from the same list. Default store q8.\n");
     return argv.empty() ? 2 : 0;
   }
   std::vector<std::string> members, rest;
@@ -644,7 +664,7 @@ int trainPack(const std::vector<std::string>& argv) {
   const std::string st = a.get("store", "q8");
   if (st != "q8" && st != "f16" && st != "f32") throw Error("--store: expected q8, f16 or f32, got '" + st + "'");
   packNetMembers(members, a.get("out"), st == "q8" ? nn::Dtype::Q8 : st == "f16" ? nn::Dtype::F16 : nn::Dtype::F32);
-  std::printf("%s: %zu members\n", a.get("out").c_str(), members.size());
+  std::printf("%s: %d members\n", a.get("out").c_str(), netMemberCount(readNetFile(a.get("out")), a.get("out")));
   return 0;
 }
 

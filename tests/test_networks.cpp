@@ -573,7 +573,48 @@ BOOST_AUTO_TEST_CASE(ensemble_members_pack_load_and_average) {
   BOOST_TEST(((a.data + bb.data) * 0.5f - m.data).cwiseAbs().maxCoeff() <= 1e-6f);
   BOOST_TEST((a.data - bb.data).cwiseAbs().maxCoeff() > 1e-3f);  // the members differ
   BOOST_CHECK_THROW(predictSegments({routes[0].get(), routes[1].get()}, {poses[0].get()}, b), Error);
-  // packing refuses mixed kinds and ensembles of ensembles
+  // packing refuses mixed kinds and another variant or crop size
   BOOST_CHECK_THROW(packNetMembers({dir + "ens_r0.safetensors", dir + "ens_p0.safetensors"}, dir + "bad.safetensors"), Error);
-  BOOST_CHECK_THROW(packNetMembers({dir + "ens_route.safetensors"}, dir + "bad.safetensors"), Error);
+  {
+    NetConfig pc = c;
+    pc.variant = NetVariant::Paper;
+    RouteNet rp(pc, 7);
+    saveNet(rp.params(), pc, "route", dir + "ens_rpaper.safetensors", nn::Dtype::F32);
+    BOOST_CHECK_THROW(packNetMembers({dir + "ens_r0.safetensors", dir + "ens_rpaper.safetensors"}, dir + "bad.safetensors"), Error);
+  }
+  // mixed configs (the committed ours: members with and without scene input), an ensemble input
+  // contributing all its members: 2 without scene + 1 with probes = 3, each with its own config
+  NetConfig sc = c;
+  sc.useScene = true, sc.probes = true;
+  RouteNet rs(sc, 8);
+  PoseNet ps(sc, 9);
+  saveNet(rs.params(), sc, "route", dir + "ens_rs.safetensors", nn::Dtype::F32);
+  saveNet(ps.params(), sc, "pose", dir + "ens_ps.safetensors", nn::Dtype::F32);
+  packNetMembers({dir + "ens_route.safetensors", dir + "ens_rs.safetensors"}, dir + "ens_route3.safetensors", nn::Dtype::F32);
+  packNetMembers({dir + "ens_pose.safetensors", dir + "ens_ps.safetensors"}, dir + "ens_pose3.safetensors", nn::Dtype::F32);
+  const std::string r3 = readNetFile(dir + "ens_route3.safetensors");
+  const auto cs = loadNetMemberConfigs(r3, "route", "r3");
+  BOOST_TEST_REQUIRE(cs.size() == 3u);
+  BOOST_TEST(!cs[0].useScene);
+  BOOST_TEST(!cs[1].useScene);
+  BOOST_TEST(cs[2].useScene);
+  BOOST_TEST(cs[2].probes);
+  auto routes3 = netMembersFromBytes<RouteNet>(r3, "route", "r3");
+  auto poses3 = loadNetMembersIfExists<PoseNet>(dir + "ens_pose3.safetensors", "pose");
+  BOOST_TEST_REQUIRE(poses3.size() == 3u);
+  for (size_t i = 0; i < routes[1]->params().all().size(); ++i)  // the ensemble's members kept, in order
+    BOOST_TEST((routes3[1]->params().all()[i]->value.data - routes[1]->params().all()[i]->value.data).cwiseAbs().maxCoeff() == 0.f);
+  for (size_t i = 0; i < rs.params().all().size(); ++i)
+    BOOST_TEST((routes3[2]->params().all()[i]->value.data - rs.params().all()[i]->value.data).cwiseAbs().maxCoeff() == 0.f);
+  // one batch feeds them all (the scene member reads points and probes, the others do not)
+  const nn::Tensor m3 = predictSegments({routes3[0].get(), routes3[1].get(), routes3[2].get()},
+                                        {poses3[0].get(), poses3[1].get(), poses3[2].get()}, b);
+  const nn::Tensor s3 = predictSegments(rs, ps, b);
+  BOOST_TEST((((a.data + bb.data + s3.data) * (1.f / 3.f)) - m3.data).cwiseAbs().maxCoeff() <= 1e-5f);
+  // Q8 re-packing of a Q8 pack is lossless (the committed ensemble was repacked from Q8 files)
+  packNetMembers({dir + "ens_pose.safetensors"}, dir + "ens_pose_again.safetensors");
+  auto again = loadNetMembersIfExists<PoseNet>(dir + "ens_pose_again.safetensors", "pose");
+  for (size_t k = 0; k < 2; ++k)
+    for (size_t i = 0; i < again[k]->params().all().size(); ++i)
+      BOOST_TEST((again[k]->params().all()[i]->value.data - poses[k]->params().all()[i]->value.data).cwiseAbs().maxCoeff() == 0.f);
 }

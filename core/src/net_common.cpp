@@ -147,9 +147,10 @@ NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const
 
 namespace lm {
 
-int netMemberCount(const std::string& bytes, const std::string& source) {
-  std::map<std::string, std::string> meta;
-  nn::decodeSafetensors(bytes, source, &meta);
+std::string netMemberPrefix(int k, int members) { return members > 1 ? "m" + std::to_string(k) + "/" : std::string(); }
+
+namespace {
+int memberCountOf(const std::map<std::string, std::string>& meta, const std::string& source) {
   auto it = meta.find("members");
   if (it == meta.end()) return 1;
   char* end = nullptr;
@@ -158,37 +159,85 @@ int netMemberCount(const std::string& bytes, const std::string& source) {
     throw Error(source + ": metadata 'members' must be an integer 1..64, got '" + it->second + "'");
   return int(k);
 }
+std::string memberConfigOf(const std::map<std::string, std::string>& meta, int k) {
+  auto it = meta.find("member" + std::to_string(k) + "_config");
+  return it != meta.end() ? it->second : meta.at("config");
+}
+}  // namespace
 
-std::string netMemberPrefix(int k, int members) { return members > 1 ? "m" + std::to_string(k) + "/" : std::string(); }
+int netMemberCount(const std::string& bytes, const std::string& source) {
+  std::map<std::string, std::string> meta;
+  nn::decodeSafetensors(bytes, source, &meta);
+  return memberCountOf(meta, source);
+}
+
+std::vector<NetConfig> loadNetMemberConfigs(const std::string& bytes, const std::string& kind, const std::string& source) {
+  std::map<std::string, std::string> meta;
+  nn::decodeSafetensors(bytes, source, &meta);
+  if (meta["format"] != "longmotion-net-1") throw Error(source + ": not a longmotion network file");
+  if (meta["kind"] != kind) throw Error(source + ": holds a '" + meta["kind"] + "' network, expected '" + kind + "'");
+  std::vector<NetConfig> out;
+  const int K = memberCountOf(meta, source);
+  for (int k = 0; k < K; ++k) out.push_back(NetConfig::fromJson(memberConfigOf(meta, k), source));
+  return out;
+}
 
 void packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype) {
   if (memberPaths.empty()) throw Error(path + ": no members to pack");
-  std::vector<std::map<std::string, nn::Tensor>> tensors;
+  struct Member {
+    std::map<std::string, nn::Tensor> tensors;
+    std::string config, source;
+  };
+  std::vector<Member> members;
   std::map<std::string, std::string> meta0;
-  std::string config0, kind0;
-  for (size_t k = 0; k < memberPaths.size(); ++k) {
-    const std::string bytes = readNetFile(memberPaths[k]);
+  NetConfig c0;
+  for (size_t f = 0; f < memberPaths.size(); ++f) {
+    const std::string& src = memberPaths[f];
     std::map<std::string, std::string> meta;
-    tensors.push_back(nn::decodeSafetensors(bytes, memberPaths[k], &meta));
-    if (meta["format"] != "longmotion-net-1") throw Error(memberPaths[k] + ": not a longmotion network file");
-    if (meta.count("members")) throw Error(memberPaths[k] + ": is already an ensemble");
-    if (k == 0) meta0 = meta, config0 = meta["config"], kind0 = meta["kind"];
-    else if (meta["config"] != config0 || meta["kind"] != kind0)
-      throw Error(memberPaths[k] + ": another kind or config than " + memberPaths[0] + " (" + meta["kind"] + " " + meta["config"] + ")");
-    if (tensors[k].size() != tensors[0].size()) throw Error(memberPaths[k] + ": another set of tensors than " + memberPaths[0]);
+    std::map<std::string, nn::Tensor> all = nn::decodeSafetensors(readNetFile(src), src, &meta);
+    if (meta["format"] != "longmotion-net-1") throw Error(src + ": not a longmotion network file");
+    if (f == 0) {
+      meta0 = meta;
+      c0 = NetConfig::fromJson(meta["config"], src);
+    } else if (meta["kind"] != meta0["kind"]) {
+      throw Error(src + ": holds a '" + meta["kind"] + "' network, " + memberPaths[0] + " a '" + meta0["kind"] + "' one");
+    }
+    const int K = memberCountOf(meta, src);
+    const std::string name = src.substr(src.find_last_of('/') + 1);
+    for (int k = 0; k < K; ++k) {
+      Member m;
+      m.config = memberConfigOf(meta, k);
+      m.source = K > 1 ? name + "#" + std::to_string(k) : name;
+      const NetConfig c = NetConfig::fromJson(m.config, src);
+      if (c.variant != c0.variant || c.points != c0.points)
+        throw Error(src + ": member " + std::to_string(k) + " is another variant or crop size than " + memberPaths[0] + " (" + m.config + ")");
+      const std::string prefix = netMemberPrefix(k, K);
+      for (auto& kv : all)
+        if (kv.first.compare(0, prefix.size(), prefix) == 0) m.tensors[kv.first.substr(prefix.size())] = kv.second;
+      if (m.tensors.empty()) throw Error(src + ": member " + std::to_string(k) + " has no tensors");
+      members.push_back(std::move(m));
+    }
   }
-  const int K = int(memberPaths.size());
+  const int K = int(members.size());
+  if (K > 64) throw Error(path + ": " + std::to_string(K) + " members, at most 64");
+  // metadata: member 0's (its training record), one ensemble record, the other members' configs
+  // where they differ and their sources
+  for (auto it = meta0.begin(); it != meta0.end();)
+    it = it->first == "members" || it->first.rfind("member", 0) == 0 ? meta0.erase(it) : std::next(it);
+  meta0["config"] = members[0].config;
   std::vector<std::string> names;
   std::vector<nn::NamedTensor> list;
-  names.reserve(tensors.size() * tensors[0].size());
   for (int k = 0; k < K; ++k)
-    for (auto& kv : tensors[size_t(k)]) names.push_back(netMemberPrefix(k, K) + kv.first);
+    for (auto& kv : members[size_t(k)].tensors) names.push_back(netMemberPrefix(k, K) + kv.first);
   size_t q = 0;
   for (int k = 0; k < K; ++k)
-    for (auto& kv : tensors[size_t(k)]) list.push_back({names[q++], &kv.second});
+    for (auto& kv : members[size_t(k)].tensors) list.push_back({names[q++], &kv.second});
   if (K > 1) {
     meta0["members"] = std::to_string(K);
-    for (int k = 1; k < K; ++k) meta0["member" + std::to_string(k) + "_source"] = memberPaths[size_t(k)].substr(memberPaths[size_t(k)].find_last_of('/') + 1);
+    for (int k = 1; k < K; ++k) {
+      meta0["member" + std::to_string(k) + "_source"] = members[size_t(k)].source;
+      if (members[size_t(k)].config != members[0].config) meta0["member" + std::to_string(k) + "_config"] = members[size_t(k)].config;
+    }
   }
   nn::saveSafetensors(path, list, dtype, meta0);
 }

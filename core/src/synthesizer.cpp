@@ -115,6 +115,9 @@ SynthesisModels SynthesisModels::fromBytes(const std::string& prior, const std::
   if (m.routes.size() != m.poses.size())
     throw Error(source + ": " + std::to_string(m.routes.size()) + " RouteNet members but " + std::to_string(m.poses.size()) +
                 " PoseNet members (member k of PoseNet is trained on member k of RouteNet)");
+  for (size_t k = 0; k < m.routes.size(); ++k)
+    if (m.routes[k]->config().useScene != m.poses[k]->config().useScene)
+      throw Error(source + ": RouteNet and PoseNet member " + std::to_string(k + 1) + " differ in scene input (not a trained pair)");
   return m;
 }
 

@@ -140,9 +140,9 @@ CvaeLossParts cvaeLoss(nn::Tape& t, const SubgoalCVAE& net, const SubgoalBatch& 
 }
 
 namespace {
-// Rows [begin, end) of x (first axis) into y; an empty x gives an empty y.
+// Rows [begin, end) of x (first axis) into y; an empty or unset (rank 0) x gives an unset y.
 void tensorRows(const nn::Tensor& x, int begin, int end, nn::Tensor& y) {
-  if (x.numel() == 0) {
+  if (x.shape.rank == 0 || x.numel() == 0) {
     y = nn::Tensor();
     return;
   }
@@ -162,8 +162,7 @@ void segmentRows(const SegmentBatch& b, int begin, int end, SegmentBatch& out) {
   rows(b.interp, out.interp);
   rows(b.points, out.points);
   rows(b.beta, out.beta);
-  if (b.probes.numel() > 0) rows(b.probes, out.probes);
-  else out.probes = nn::Tensor();
+  rows(b.probes, out.probes);
   out.boxes.clear();
   if (!b.boxes.empty()) out.boxes.assign(b.boxes.begin() + begin, b.boxes.begin() + end);
   out.index.assign(b.index.begin() + begin, b.index.begin() + end);
