@@ -92,8 +92,11 @@ int evalRecon(const std::vector<std::string>& argv) {
   // an ensemble's row, its first pair alone (ablations are single networks: like with like) and,
   // when it reads the scene, the same networks given other segments' scenes
   auto addEnsemble = [&](const std::string& label, const std::string& members, const Routes& rs, const Poses& ps) {
+    if (rs.size() < 2) {  // a single network: its plain name, as before ensembles
+      methods.push_back(Method{label, rs, ps, nullptr, false});
+      return;
+    }
     methods.push_back(Method{label + " (" + members + ")", rs, ps, nullptr, false});
-    if (rs.size() < 2) return;
     methods.push_back(Method{label + ", member 1 alone", {rs[0]}, {ps[0]}, nullptr, false});
     bool scene = false;
     for (auto& r : rs) scene = scene || r->config().useScene;
