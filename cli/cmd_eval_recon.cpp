@@ -120,11 +120,15 @@ int evalRecon(const std::vector<std::string>& argv) {
       methods.push_back(std::move(m));
       return;
     }
+    {
+      std::vector<const RouteNet*> rv;
+      std::vector<const PoseNet*> pv;
+      for (size_t k = 0; k < rs.size(); ++k) rv.push_back(rs[k].get()), pv.push_back(ps[k].get());
+      checkSegmentPairs(rv, pv, models + "/" + r + " + " + p);
+    }
     Routes rScene, rFree;
     Poses pScene, pFree;
     for (size_t k = 0; k < rs.size(); ++k) {
-      if (rs[k]->config().useScene != ps[k]->config().useScene)
-        throw Error(models + ": " + r + " and " + p + " member " + std::to_string(k + 1) + " differ in scene input (not a trained pair)");
       (rs[k]->config().useScene ? rScene : rFree).push_back(rs[k]);
       (rs[k]->config().useScene ? pScene : pFree).push_back(ps[k]);
     }

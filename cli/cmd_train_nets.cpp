@@ -601,19 +601,12 @@ int trainNets(const std::string& kind, const std::vector<std::string>& argv) {
     results.push_back(trainSegmentMembers("route", noScene, d, body));
     results.push_back(trainSegmentMembers("pose", noScene, d, body));
     // the committed ours: the members with scene input and those without in one ensemble (each
-    // group is better where the other is worse — sit / stand vs locomotion and jumps; models/README.md)
+    // group is better where the other is worse — sit / stand vs locomotion and jumps;
+    // models/README.md). Packing flattens ensembles and re-packing Q8 is lossless (test_networks).
     for (const std::string k : {"route", "pose"}) {
-      std::vector<std::string> paths;
-      for (const std::string file : {k + "_ours.safetensors", k + "_ours_noscene.safetensors"})
-        for (const auto& r : results)
-          if (r.contains("out") && r["out"] == o.out + "/" + file) {
-            if (r.contains("members"))
-              for (const auto& m : r["members"]) paths.push_back(m["out"].get<std::string>());
-            else
-              paths.push_back(r["out"].get<std::string>());  // --members 1: the plain file
-          }
-      packNetMembers(paths, o.out + "/" + k + "_ours.safetensors");
-      std::fprintf(stderr, "train all: %s_ours.safetensors = %zu members (with and without scene input)\n", k.c_str(), paths.size());
+      const std::string outPath = o.out + "/" + k + "_ours.safetensors";
+      const int K = packNetMembers({outPath, o.out + "/" + k + "_ours_noscene.safetensors"}, outPath);
+      std::fprintf(stderr, "train all: %s_ours.safetensors = %d members (with and without scene input)\n", k.c_str(), K);
     }
     results.push_back(trainSegmentNet("base", ours, d, body));
     results.push_back(trainSegmentNet("base", paper, d, body));
@@ -663,8 +656,8 @@ int trainPack(const std::vector<std::string>& argv) {
   if (members.empty()) throw Error("train pack: no member files given");
   const std::string st = a.get("store", "q8");
   if (st != "q8" && st != "f16" && st != "f32") throw Error("--store: expected q8, f16 or f32, got '" + st + "'");
-  packNetMembers(members, a.get("out"), st == "q8" ? nn::Dtype::Q8 : st == "f16" ? nn::Dtype::F16 : nn::Dtype::F32);
-  std::printf("%s: %d members\n", a.get("out").c_str(), netMemberCount(readNetFile(a.get("out")), a.get("out")));
+  const int K = packNetMembers(members, a.get("out"), st == "q8" ? nn::Dtype::Q8 : st == "f16" ? nn::Dtype::F16 : nn::Dtype::F32);
+  std::printf("%s: %d members\n", a.get("out").c_str(), K);
   return 0;
 }
 

@@ -136,11 +136,7 @@ std::string readNetFile(const std::string& path) {
 }
 
 NetConfig loadNetConfig(const std::string& bytes, const std::string& kind, const std::string& source) {
-  std::map<std::string, std::string> meta;
-  nn::decodeSafetensors(bytes, source, &meta);
-  if (meta["format"] != "longmotion-net-1") throw Error(source + ": not a longmotion network file");
-  if (meta["kind"] != kind) throw Error(source + ": holds a '" + meta["kind"] + "' network, expected '" + kind + "'");
-  return NetConfig::fromJson(meta["config"], source);
+  return loadNetMemberConfigs(bytes, kind, source).front();
 }
 
 }  // namespace lm
@@ -171,18 +167,22 @@ int netMemberCount(const std::string& bytes, const std::string& source) {
   return memberCountOf(meta, source);
 }
 
-std::vector<NetConfig> loadNetMemberConfigs(const std::string& bytes, const std::string& kind, const std::string& source) {
+NetFile decodeNetFile(const std::string& bytes, const std::string& kind, const std::string& source) {
   std::map<std::string, std::string> meta;
-  nn::decodeSafetensors(bytes, source, &meta);
+  NetFile f;
+  f.tensors = nn::decodeSafetensors(bytes, source, &meta);
   if (meta["format"] != "longmotion-net-1") throw Error(source + ": not a longmotion network file");
   if (meta["kind"] != kind) throw Error(source + ": holds a '" + meta["kind"] + "' network, expected '" + kind + "'");
-  std::vector<NetConfig> out;
   const int K = memberCountOf(meta, source);
-  for (int k = 0; k < K; ++k) out.push_back(NetConfig::fromJson(memberConfigOf(meta, k), source));
-  return out;
+  for (int k = 0; k < K; ++k) f.configs.push_back(NetConfig::fromJson(memberConfigOf(meta, k), source));
+  return f;
 }
 
-void packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype) {
+std::vector<NetConfig> loadNetMemberConfigs(const std::string& bytes, const std::string& kind, const std::string& source) {
+  return decodeNetFile(bytes, kind, source).configs;
+}
+
+int packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype) {
   if (memberPaths.empty()) throw Error(path + ": no members to pack");
   struct Member {
     std::map<std::string, nn::Tensor> tensors;
@@ -223,7 +223,7 @@ void packNetMembers(const std::vector<std::string>& memberPaths, const std::stri
   // metadata: member 0's (its training record), one ensemble record, the other members' configs
   // where they differ and their sources
   for (auto it = meta0.begin(); it != meta0.end();)
-    it = it->first == "members" || it->first.rfind("member", 0) == 0 ? meta0.erase(it) : std::next(it);
+    it = it->first.rfind("member", 0) == 0 ? meta0.erase(it) : std::next(it);  // "members", "member<k>_…"
   meta0["config"] = members[0].config;
   std::vector<std::string> names;
   std::vector<nn::NamedTensor> list;
@@ -240,6 +240,19 @@ void packNetMembers(const std::vector<std::string>& memberPaths, const std::stri
     }
   }
   nn::saveSafetensors(path, list, dtype, meta0);
+  return K;
+}
+
+void checkSegmentPairs(const std::vector<const RouteNet*>& routes, const std::vector<const PoseNet*>& poses, const std::string& source) {
+  if (routes.size() != poses.size())
+    throw Error(source + ": " + std::to_string(routes.size()) + " RouteNet members but " + std::to_string(poses.size()) +
+                " PoseNet members (member k of PoseNet is trained on member k of RouteNet)");
+  for (size_t k = 0; k < routes.size(); ++k) {
+    if (routes[k]->config().variant != poses[k]->config().variant)
+      throw Error(source + ": RouteNet and PoseNet member " + std::to_string(k + 1) + " are different variants");
+    if (routes[k]->config().useScene != poses[k]->config().useScene)
+      throw Error(source + ": RouteNet and PoseNet member " + std::to_string(k + 1) + " differ in scene input (not a trained pair)");
+  }
 }
 
 }  // namespace lm

@@ -317,7 +317,11 @@ void saveParams(const ParamStore& ps, const std::string& path, Dtype dtype,
 
 void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source, bool allowExtra,
                   const std::string& prefix) {
-  std::map<std::string, Tensor> m = decodeSafetensors(bytes, source);
+  assignParams(ps, decodeSafetensors(bytes, source), source, allowExtra, prefix);
+}
+
+void assignParams(ParamStore& ps, const std::map<std::string, Tensor>& m, const std::string& source, bool allowExtra,
+                  const std::string& prefix) {
   const std::string pre = "safetensors '" + source + "': ";
   for (const Parameter* p : ps.all()) {
     auto it = m.find(prefix + p->name);
@@ -331,8 +335,8 @@ void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& s
       if (kv.first.compare(0, prefix.size(), prefix) == 0 && !ps.find(kv.first.substr(prefix.size())))
         throw Error(pre + "unexpected tensor '" + kv.first + "' (no such parameter)");
   for (const Parameter* p : ps.all())
-    if (!m[prefix + p->name].data.allFinite()) throw Error(pre + "tensor '" + prefix + p->name + "' holds NaN or infinite values");
-  for (Parameter* p : ps.all()) p->value.data = m[prefix + p->name].data;
+    if (!m.at(prefix + p->name).data.allFinite()) throw Error(pre + "tensor '" + prefix + p->name + "' holds NaN or infinite values");
+  for (Parameter* p : ps.all()) p->value.data = m.at(prefix + p->name).data;
 }
 
 void loadParams(ParamStore& ps, const std::string& path, bool allowExtra) {

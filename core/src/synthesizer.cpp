@@ -110,14 +110,7 @@ SynthesisModels SynthesisModels::fromBytes(const std::string& prior, const std::
   auto cvae1 = netMembersFromBytes<SubgoalCVAE>(cvae, "cvae", source + "/cvae");
   if (cvae1.size() != 1) throw Error(source + "/cvae: an ensemble of " + std::to_string(cvae1.size()) + " CVAEs (expected one network)");
   m.cvae = std::move(cvae1.front());
-  if (m.routes[0]->config().variant != m.poses[0]->config().variant)
-    throw Error(source + ": RouteNet and PoseNet are different variants");
-  if (m.routes.size() != m.poses.size())
-    throw Error(source + ": " + std::to_string(m.routes.size()) + " RouteNet members but " + std::to_string(m.poses.size()) +
-                " PoseNet members (member k of PoseNet is trained on member k of RouteNet)");
-  for (size_t k = 0; k < m.routes.size(); ++k)
-    if (m.routes[k]->config().useScene != m.poses[k]->config().useScene)
-      throw Error(source + ": RouteNet and PoseNet member " + std::to_string(k + 1) + " differ in scene input (not a trained pair)");
+  checkSegmentPairs(m.routeMembers(), m.poseMembers(), source);
   return m;
 }
 

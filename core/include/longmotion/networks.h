@@ -168,31 +168,42 @@ std::string readNetFile(const std::string& path);
 int netMemberCount(const std::string& bytes, const std::string& source);
 /// Tensor-name prefix of member k of a file with `members` members ("" for a plain file).
 std::string netMemberPrefix(int k, int members);
-/// The config of every member of a network file (member k: metadata "member<k>_config" when it
-/// differs from member 0's "config"; an ensemble may mix, e.g., RouteNets with and without scene
-/// input). Throws lm::Error naming the source for a wrong kind or a bad config.
+/// A network file decoded once: the config of every member (member k: metadata "member<k>_config"
+/// when it differs from member 0's "config"; an ensemble may mix, e.g., RouteNets with and without
+/// scene input) and all tensors. Throws lm::Error naming the source for a wrong kind or a bad config.
+struct NetFile {
+  std::vector<NetConfig> configs;
+  std::map<std::string, nn::Tensor> tensors;
+};
+NetFile decodeNetFile(const std::string& bytes, const std::string& kind, const std::string& source);
+/// decodeNetFile(...).configs.
 std::vector<NetConfig> loadNetMemberConfigs(const std::string& bytes, const std::string& kind, const std::string& source);
 /// Writes network files of one kind as one ensemble file at path: every member of each input in
 /// order (an ensemble input contributes all its members), tensors under "m<k>/", the first
 /// member's metadata plus "members" and "member<k>_config" where a member's config differs.
 /// Members may differ in config (scene input, probes, sizes) but not in variant or crop points
 /// (one batch feeds them all). One plain member is copied as it is. Throws lm::Error naming the
-/// file that does not match. Stored as dtype (the committed files: Q8, nn/safetensors.h).
-void packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype = nn::Dtype::Q8);
+/// file that does not match. Stored as dtype (the committed files: Q8, nn/safetensors.h). Returns
+/// the number of members written.
+int packNetMembers(const std::vector<std::string>& memberPaths, const std::string& path, nn::Dtype dtype = nn::Dtype::Q8);
 
 /// Every member of a network file, rebuilt from its config (a plain file gives one). Throws
 /// lm::Error naming the source for a wrong kind or mismatching tensors.
 template <class Net>
 std::vector<std::unique_ptr<Net>> netMembersFromBytes(const std::string& bytes, const std::string& kind, const std::string& source) {
-  const std::vector<NetConfig> cs = loadNetMemberConfigs(bytes, kind, source);
-  const int K = int(cs.size());
+  const NetFile f = decodeNetFile(bytes, kind, source);  // once: an 8-member file decoded per member was 9 decodes
+  const int K = int(f.configs.size());
   std::vector<std::unique_ptr<Net>> out;
   for (int k = 0; k < K; ++k) {
-    out.push_back(std::make_unique<Net>(cs[size_t(k)], 1));
-    nn::decodeParams(out.back()->params(), bytes, source, false, netMemberPrefix(k, K));
+    out.push_back(std::make_unique<Net>(f.configs[size_t(k)], 1));
+    nn::assignParams(out.back()->params(), f.tensors, source, false, netMemberPrefix(k, K));
   }
   return out;
 }
+
+/// Checks that member k of a RouteNet and of a PoseNet ensemble can be a trained pair: as many
+/// members, the same variant, and the same scene input per member. Throws lm::Error naming source.
+void checkSegmentPairs(const std::vector<const RouteNet*>& routes, const std::vector<const PoseNet*>& poses, const std::string& source);
 
 /// A network rebuilt from its weight file (config from the metadata), or nullptr when the file
 /// does not exist; of an ensemble file, its first member. Throws lm::Error naming the file for a

@@ -63,6 +63,9 @@ void saveParams(const ParamStore& ps, const std::string& path, Dtype dtype = Dty
 /// stores in one file, e.g. the members of an ensemble: "m0/…", "m1/…").
 void decodeParams(ParamStore& ps, const std::string& bytes, const std::string& source = "buffer",
                   bool allowExtra = false, const std::string& prefix = "");
+/// The same from tensors already decoded (decodeSafetensors): one decode for several stores of a file.
+void assignParams(ParamStore& ps, const std::map<std::string, Tensor>& tensors, const std::string& source = "buffer",
+                  bool allowExtra = false, const std::string& prefix = "");
 void loadParams(ParamStore& ps, const std::string& path, bool allowExtra = false);
 
 /// IEEE half ↔ float conversions used by the F16 path (exposed for tests).
