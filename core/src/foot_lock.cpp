@@ -1,0 +1,168 @@
+// Foot-lock stage: planted feet, lifted swings, two-bone leg IK (foot_lock.h).
+#include "longmotion/foot_lock.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "longmotion/portable_math.h"
+#include "longmotion/rotations.h"
+
+namespace lm {
+
+namespace {
+
+// Rotation by angle about a unit axis (Rodrigues; portable sin / cos).
+Mat3 axisAngle(const Vec3& n, float angle) {
+  const float s = pm::sin(angle), c = pm::cos(angle);
+  Mat3 K;
+  K << 0, -n.z(), n.y(), n.z(), 0, -n.x(), -n.y(), n.x(), 0;
+  return Mat3::Identity() + s * K + (1.f - c) * (K * K);
+}
+
+// Minimal rotation taking direction u onto direction v (both non-zero), from the quaternion
+// (1 + û·v̂, û × v̂); antiparallel: a half turn about an axis perpendicular to u.
+Mat3 rotationBetween(const Vec3& u, const Vec3& v) {
+  const Vec3 a = u.normalized(), b = v.normalized();
+  float w = 1.f + a.dot(b);
+  Vec3 x = a.cross(b);
+  if (w < 1e-6f) {
+    x = std::abs(a.x()) < 0.9f ? a.cross(Vec3::UnitX()) : a.cross(Vec3::UnitY());
+    w = 0.f;
+  }
+  const float n = std::sqrt(w * w + x.squaredNorm());
+  w /= n, x /= n;
+  Mat3 R;
+  const float xx = x.x() * x.x(), yy = x.y() * x.y(), zz = x.z() * x.z();
+  const float xy = x.x() * x.y(), xz = x.x() * x.z(), yz = x.y() * x.z();
+  const float wx = w * x.x(), wy = w * x.y(), wz = w * x.z();
+  R << 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+       2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+       2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy);
+  return R;
+}
+
+float smoothstep(float s) { return s * s * (3.f - 2.f * s); }
+
+constexpr int kHip[2] = {1, 2}, kKnee[2] = {4, 5}, kAnkle[2] = {7, 8}, kToe[2] = {10, 11};
+
+}  // namespace
+
+TwoBoneIkResult twoBoneIk(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& target, const Vec3& hingeFallback,
+                          float maxReach) {
+  TwoBoneIkResult r;
+  const Vec3 u = a - b, v = c - b;
+  const float la = u.norm(), lb = v.norm();
+  if (!(la > 1e-6f) || !(lb > 1e-6f)) {
+    r.end = c;
+    r.reached = (c - target).norm() < 1e-4f;
+    return r;
+  }
+  const float lo = std::abs(la - lb) + 1e-4f, hi = maxReach * (la + lb);
+  const float want = (target - a).norm();
+  const float d = std::min(std::max(want, lo), std::max(lo, hi));
+  // interior angle at the middle joint, now and wanted (law of cosines)
+  const float cos0 = std::min(1.f, std::max(-1.f, u.dot(v) / (la * lb)));
+  const float cos1 = std::min(1.f, std::max(-1.f, (la * la + lb * lb - d * d) / (2.f * la * lb)));
+  const float th0 = pm::acos(cos0), th1 = pm::acos(cos1);
+  Vec3 n = u.cross(v);
+  if (n.norm() < 1e-6f * la * lb) n = -hingeFallback;  // straight chain: u × v of a slightly flexed one
+  n.normalize();
+  r.midRot = axisAngle(n, th1 - th0);
+  const Vec3 c1 = b + r.midRot * v;
+  const Vec3 toTarget = target - a;
+  r.rootRot = toTarget.norm() > 1e-6f ? rotationBetween(c1 - a, toTarget) : Mat3::Identity();
+  r.midRot = r.rootRot * r.midRot;
+  r.end = a + r.rootRot * (c1 - a);
+  r.reached = (r.end - target).norm() < 1e-4f;
+  return r;
+}
+
+FootLockReport footLock(const BodyModel& model, Motion& motion, const FootLockOptions& o, BodyWorkspace& ws) {
+  const std::string what = "foot lock: ";
+  const int F = motion.numFrames();
+  if (F == 0) throw Error(what + "empty motion");
+  if (!(motion.fps > 0)) throw Error(what + "fps must be positive");
+  if (!std::isfinite(o.floorY) || !(o.maxReach > 0.5f && o.maxReach <= 1.f) || !(o.maxClearance >= 0 && o.maxClearance < 0.5f) ||
+      !(o.clearancePerStep >= 0 && o.clearancePerStep < 10.f) || o.minSwingFrames < 1)
+    throw Error(what + "options out of range (reach in (0.5, 1], clearance in [0, 0.5), swing ≥ 1 frame)");
+  FootLockReport rep;
+  const FootRest rest = footRest(model, motion.beta, ws);
+  // joints of the input motion
+  std::vector<Points> joints(static_cast<size_t>(F));
+  for (int f = 0; f < F; ++f) {
+    const BodyParams& p = motion.frames[size_t(f)];
+    if (!p.t.allFinite() || !p.r.allFinite() || !p.pose.allFinite()) throw Error(what + "frame " + std::to_string(f) + " is not finite");
+    bodyForward(model, p, ws, ForwardOptions{false});
+    joints[size_t(f)] = ws.joints.topRows(12);
+  }
+  rep.labels = footContactLabels(joints, motion.fps, o.floorY, rest, o.contact);
+  const std::vector<ContactRun> runs = contactRuns(rep.labels);
+  rep.runs = int(runs.size());
+
+  // displacement of each foot per frame
+  std::vector<Vec3> D[2];
+  for (int k = 0; k < 2; ++k) {
+    D[k].assign(size_t(F), Vec3::Zero());
+    std::vector<const ContactRun*> mine;
+    for (const ContactRun& r : runs)
+      if (r.foot == k) mine.push_back(&r);
+    if (mine.empty()) continue;
+    auto toe = [&](int f) { return Vec3(joints[size_t(f)].row(kToe[k]).transpose()); };
+    auto heel = [&](int f) { return Vec3(joints[size_t(f)].row(kAnkle[k]).transpose()); };
+    for (const ContactRun* r : mine) {
+      Vec3 lock = Vec3::Zero();
+      for (int f = r->begin; f < r->end; ++f) lock += toe(f);
+      lock /= float(r->end - r->begin);
+      for (int f = r->begin; f < r->end; ++f) {
+        const float hToe = toe(f).y() - o.floorY - rest.toe, hHeel = heel(f).y() - o.floorY - rest.heel;
+        D[k][size_t(f)] = Vec3(lock.x() - toe(f).x(), -std::min(hToe, hHeel), lock.z() - toe(f).z());
+      }
+    }
+    for (int f = 0; f < mine.front()->begin; ++f) D[k][size_t(f)] = D[k][size_t(mine.front()->begin)];
+    for (int f = mine.back()->end; f < F; ++f) D[k][size_t(f)] = D[k][size_t(mine.back()->end - 1)];
+    for (size_t i = 0; i + 1 < mine.size(); ++i) {
+      const int e = mine[i]->end - 1, b = mine[i + 1]->begin;  // last contact frame, next contact frame
+      const Vec3 d0 = D[k][size_t(e)], d1 = D[k][size_t(b)];
+      const Vec3 from = toe(e) + d0, to = toe(b) + d1;
+      const float step = Eigen::Vector2f(to.x() - from.x(), to.z() - from.z()).norm();
+      const float clear = std::min(o.maxClearance, o.clearancePerStep * step);
+      const bool lift = o.lift && b - e >= o.minSwingFrames && clear > 1e-3f;
+      if (lift) ++rep.lifted;
+      for (int f = e + 1; f < b; ++f) {
+        const float s = float(f - e) / float(b - e);
+        Vec3 d = d0 + smoothstep(s) * (d1 - d0);
+        if (lift) {
+          const float want = o.floorY + rest.toe + clear * pm::sin(3.14159265f * s);
+          const float have = toe(f).y() + d.y();
+          if (have < want) d.y() += want - have;
+        }
+        D[k][size_t(f)] = d;
+      }
+    }
+  }
+
+  // leg IK per frame
+  for (int f = 0; f < F; ++f) {
+    BodyParams& p = motion.frames[size_t(f)];
+    if (D[0][size_t(f)].squaredNorm() < 1e-12f && D[1][size_t(f)].squaredNorm() < 1e-12f) continue;
+    bodyForward(model, p, ws, ForwardOptions{false});
+    for (int k = 0; k < 2; ++k) {
+      const Vec3& d = D[k][size_t(f)];
+      if (d.squaredNorm() < 1e-12f) continue;
+      rep.maxDisplacementM = std::max(rep.maxDisplacementM, double(d.norm()));
+      const int h = kHip[k], kn = kKnee[k], an = kAnkle[k];
+      const Vec3 a = ws.joints.row(h).transpose(), b = ws.joints.row(kn).transpose(), c = ws.joints.row(an).transpose();
+      const Mat3 Rpelvis = ws.globalR[0], Rhip = ws.globalR[size_t(h)], Rknee = ws.globalR[size_t(kn)], Rankle = ws.globalR[size_t(an)];
+      const TwoBoneIkResult ik = twoBoneIk(a, b, c, c + d, Rknee.col(0), o.maxReach);
+      if (!ik.reached) ++rep.unreached;
+      const Mat3 hip2 = ik.rootRot * Rhip, knee2 = ik.midRot * Rknee;
+      matrixToRot6d<float>(Mat3(Rpelvis.transpose() * hip2), p.pose.data() + 6 * (h - 1));
+      matrixToRot6d<float>(Mat3(hip2.transpose() * knee2), p.pose.data() + 6 * (kn - 1));
+      matrixToRot6d<float>(Mat3(knee2.transpose() * Rankle), p.pose.data() + 6 * (an - 1));
+    }
+  }
+  return rep;
+}
+
+}  // namespace lm
