@@ -142,7 +142,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         --start x,z[,heading_deg] --end x,z[,heading_deg] [--via \"x,z;x,z\"] [--action walk|sit|lie]\n"
         "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
-        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--interp] [--json]\n"
+        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--interp] [--json]\n"
         "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
@@ -157,7 +157,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "  flags given as well override the file's values.\n");
     return 0;
   }
-  Args a(argv, {"json", "no-optimize", "interp", "no-subgoals"},
+  Args a(argv, {"json", "no-optimize", "no-foot-lock", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
           "models", "model", "candidates", "stages", "request"},
          "synthesize");
@@ -182,6 +182,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   if (a.has("seed")) rq.seed = std::uint64_t(a.number("seed", 1, 0, 9.007e15));
   if (a.has("candidates")) rq.candidates = a.integer("candidates", 6, 1, 64);
   if (a.has("no-optimize")) rq.optimize = false;
+  if (a.has("no-foot-lock")) rq.footLock = false;
   if (a.has("interp")) rq.useNetworks = false;
   if (a.has("stages")) {
     // "iterations,lr,contact,collision,smooth,foot;..." (design §9 weights per stage)

@@ -285,6 +285,7 @@ lm::SynthesisRequest parseRequest(const val& q) {
   r.seed = std::uint64_t(seed);
   if (q["candidates"].isNumber()) r.candidates = q["candidates"].as<int>();
   if (q["optimize"].isFalse()) r.optimize = false;
+  if (q["footLock"].isFalse()) r.footLock = false;
   if (q["interp"].isTrue()) r.useNetworks = false;
   lm::validateRequest(r);
   return r;

@@ -58,6 +58,8 @@ export interface SynthesisRequest {
   candidates?: number;
   /** run the scene optimizer (default true) */
   optimize?: boolean;
+  /** after the optimizer: planted feet stay fixed, swing feet lift, legs solved by IK (default true) */
+  footLock?: boolean;
   /** linear interpolation between sub-goal bodies instead of the networks (baseline; default false) */
   interp?: boolean;
   /** the scene (default: the last one loaded or generated) */
@@ -147,7 +149,9 @@ export interface SynthesisMetrics {
   sit_gluteus_sdf_m?: number;
   energy_before?: { collision: number; foot: number; contact: number; smooth: number };
   energy_after?: { collision: number; foot: number; contact: number; smooth: number };
-  timings_s: { plan: number; subgoals: number; segments: number; optimize: number; synthesize: number };
+  timings_s: { plan: number; subgoals: number; segments: number; optimize: number; foot_lock: number; synthesize: number };
+  /** the foot-lock stage's counts (when it ran) */
+  foot_lock?: { contact_runs: number; swings_lifted: number; unreached: number; max_displacement_m: number };
 }
 
 export interface SynthesisResult {

@@ -170,7 +170,7 @@ function checkPoint(p, what, allowHeading) {
   return out;
 }
 
-const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'interp', 'scene']);
+const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'interp', 'scene']);
 
 function normalizeRequest(q) {
   if (q === null || typeof q !== 'object' || Array.isArray(q)) fail(`request: must be an object { start, end, ... }, got ${describe(q)}`);
@@ -203,7 +203,7 @@ function normalizeRequest(q) {
     if (!Number.isInteger(q.candidates) || q.candidates < 1 || q.candidates > 64) fail(`request: candidates must be an integer in 1..64, got ${describe(q.candidates)}`);
     r.candidates = q.candidates;
   }
-  for (const k of ['optimize', 'interp'])
+  for (const k of ['optimize', 'footLock', 'interp'])
     if (q[k] !== undefined) {
       if (typeof q[k] !== 'boolean') fail(`request: ${k} must be a boolean, got ${describe(q[k])}`);
       r[k] = q[k];

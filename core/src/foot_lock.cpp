@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "longmotion/portable_math.h"
@@ -44,6 +45,22 @@ Mat3 rotationBetween(const Vec3& u, const Vec3& v) {
 
 float smoothstep(float s) { return s * s * (3.f - 2.f * s); }
 
+// Lowest y (before + t) of the given vertices, skinned with the workspace's joint transforms
+// (linear blend skinning of the shaped rest vertices; the feet have no pose correctives that matter).
+float lowestSkinnedY(const BodyModel& model, const BodyWorkspace& ws, const std::vector<int>& verts) {
+  float low = std::numeric_limits<float>::infinity();
+  for (int v : verts) {
+    const Eigen::Vector4f x(ws.vShaped(v, 0), ws.vShaped(v, 1), ws.vShaped(v, 2), 1.f);
+    float y = 0.f;
+    for (int i = 0; i < kMaxInfluences; ++i) {
+      const float w = model.skinWeights(v, i);
+      if (w != 0.f) y += w * ws.skin[size_t(model.skinJoints(v, i))].row(1).dot(x);
+    }
+    low = std::min(low, y);
+  }
+  return low;
+}
+
 constexpr int kHip[2] = {1, 2}, kKnee[2] = {4, 5}, kAnkle[2] = {7, 8}, kToe[2] = {10, 11};
 
 }  // namespace
@@ -84,19 +101,31 @@ FootLockReport footLock(const BodyModel& model, Motion& motion, const FootLockOp
   if (F == 0) throw Error(what + "empty motion");
   if (!(motion.fps > 0)) throw Error(what + "fps must be positive");
   if (!std::isfinite(o.floorY) || !(o.maxReach > 0.5f && o.maxReach <= 1.f) || !(o.maxClearance >= 0 && o.maxClearance < 0.5f) ||
-      !(o.clearancePerStep >= 0 && o.clearancePerStep < 10.f) || o.minSwingFrames < 1)
+      !(o.clearancePerStep >= 0 && o.clearancePerStep < 10.f) || o.minSwingFrames < 1 || !(o.supportHeightM >= 0 && o.supportHeightM < 1.f))
     throw Error(what + "options out of range (reach in (0.5, 1], clearance in [0, 0.5), swing ≥ 1 frame)");
   FootLockReport rep;
   const FootRest rest = footRest(model, motion.beta, ws);
-  // joints of the input motion
+  const std::vector<int>* soles[2] = {&model.contactParts.at("left_foot_sole"), &model.contactParts.at("right_foot_sole")};
+  // joints and each foot's lowest sole vertex (skinned from the joint transforms) of the input motion
   std::vector<Points> joints(static_cast<size_t>(F));
+  std::vector<float> lowSole[2] = {std::vector<float>(size_t(F)), std::vector<float>(size_t(F))};
   for (int f = 0; f < F; ++f) {
     const BodyParams& p = motion.frames[size_t(f)];
     if (!p.t.allFinite() || !p.r.allFinite() || !p.pose.allFinite()) throw Error(what + "frame " + std::to_string(f) + " is not finite");
     bodyForward(model, p, ws, ForwardOptions{false});
     joints[size_t(f)] = ws.joints.topRows(12);
+    for (int k = 0; k < 2; ++k) lowSole[k][size_t(f)] = lowestSkinnedY(model, ws, *soles[k]) + p.t.y();
   }
   rep.labels = footContactLabels(joints, motion.fps, o.floorY, rest, o.contact);
+  if (o.keepSupport) {
+    // walking has no flight phase: a frame with neither foot labelled keeps the lower foot on the
+    // floor when its sole is within supportHeightM of it (its heel and toe both count as in contact)
+    for (int f = 0; f < F; ++f) {
+      if (rep.labels.foot(f, 0) || rep.labels.foot(f, 1)) continue;
+      const int k = lowSole[0][size_t(f)] <= lowSole[1][size_t(f)] ? 0 : 1;
+      if (lowSole[k][size_t(f)] - o.floorY < o.supportHeightM) rep.labels.bits[size_t(f)] |= std::uint8_t(3u << (2 * k));
+    }
+  }
   const std::vector<ContactRun> runs = contactRuns(rep.labels);
   rep.runs = int(runs.size());
 
@@ -109,22 +138,26 @@ FootLockReport footLock(const BodyModel& model, Motion& motion, const FootLockOp
       if (r.foot == k) mine.push_back(&r);
     if (mine.empty()) continue;
     auto toe = [&](int f) { return Vec3(joints[size_t(f)].row(kToe[k]).transpose()); };
-    auto heel = [&](int f) { return Vec3(joints[size_t(f)].row(kAnkle[k]).transpose()); };
     for (const ContactRun* r : mine) {
       Vec3 lock = Vec3::Zero();
       for (int f = r->begin; f < r->end; ++f) lock += toe(f);
       lock /= float(r->end - r->begin);
-      for (int f = r->begin; f < r->end; ++f) {
-        const float hToe = toe(f).y() - o.floorY - rest.toe, hHeel = heel(f).y() - o.floorY - rest.heel;
-        D[k][size_t(f)] = Vec3(lock.x() - toe(f).x(), -std::min(hToe, hHeel), lock.z() - toe(f).z());
-      }
+      for (int f = r->begin; f < r->end; ++f)
+        D[k][size_t(f)] = Vec3(lock.x() - toe(f).x(), o.floorY - lowSole[k][size_t(f)], lock.z() - toe(f).z());
     }
-    for (int f = 0; f < mine.front()->begin; ++f) D[k][size_t(f)] = D[k][size_t(mine.front()->begin)];
-    for (int f = mine.back()->end; f < F; ++f) D[k][size_t(f)] = D[k][size_t(mine.back()->end - 1)];
-    for (size_t i = 0; i + 1 < mine.size(); ++i) {
-      const int e = mine[i]->end - 1, b = mine[i + 1]->begin;  // last contact frame, next contact frame
-      const Vec3 d0 = D[k][size_t(e)], d1 = D[k][size_t(b)];
-      const Vec3 from = toe(e) + d0, to = toe(b) + d1;
+    // The swings: between two runs, and from the first frame / to the last frame when the
+    // motion starts or ends with the foot off the floor (its displacement there is the run's).
+    const int b0 = mine.front()->begin, eN = mine.back()->end - 1;
+    for (int f = 0; f < b0; ++f) D[k][size_t(f)] = D[k][size_t(b0)];
+    for (int f = eN + 1; f < F; ++f) D[k][size_t(f)] = D[k][size_t(eN)];
+    std::vector<std::pair<int, int>> swings;  // (last frame before, first frame after); may be −1 / F
+    if (b0 > 0) swings.push_back({-1, b0});
+    for (size_t i = 0; i + 1 < mine.size(); ++i) swings.push_back({mine[i]->end - 1, mine[i + 1]->begin});
+    if (eN < F - 1) swings.push_back({eN, F});
+    for (const auto& [e, b] : swings) {
+      const int ce = std::max(e, 0), cb = std::min(b, F - 1);
+      const Vec3 d0 = D[k][size_t(ce)], d1 = D[k][size_t(cb)];
+      const Vec3 from = toe(ce) + d0, to = toe(cb) + d1;
       const float step = Eigen::Vector2f(to.x() - from.x(), to.z() - from.z()).norm();
       const float clear = std::min(o.maxClearance, o.clearancePerStep * step);
       const bool lift = o.lift && b - e >= o.minSwingFrames && clear > 1e-3f;
@@ -142,14 +175,49 @@ FootLockReport footLock(const BodyModel& model, Motion& motion, const FootLockOp
     }
   }
 
+  // Pelvis drop: where a displaced ankle lies beyond the leg's reach, the pelvis comes down just
+  // enough (both feet; widened by ±3 frames and averaged over 7 so it eases in and out).
+  std::vector<float> drop(static_cast<size_t>(F), 0.f);
+  if (o.pelvisDrop) {
+    std::vector<float> need(static_cast<size_t>(F), 0.f);
+    for (int f = 0; f < F; ++f) {
+      if (D[0][size_t(f)].squaredNorm() < 1e-12f && D[1][size_t(f)].squaredNorm() < 1e-12f) continue;
+      bodyForward(model, motion.frames[size_t(f)], ws, ForwardOptions{false});
+      for (int k = 0; k < 2; ++k) {
+        const Vec3 a = ws.joints.row(kHip[k]).transpose(), b = ws.joints.row(kKnee[k]).transpose(), c = ws.joints.row(kAnkle[k]).transpose();
+        const float reach = o.maxReach * ((b - a).norm() + (c - b).norm()) - 1e-3f;
+        const Vec3 q = c + D[k][size_t(f)] - a;  // target relative to the hip
+        const float h2 = q.x() * q.x() + q.z() * q.z();
+        if (q.squaredNorm() <= reach * reach || h2 >= reach * reach) continue;
+        // lowering the hip by δ: (q.y + δ)² + h2 = reach², q.y < 0
+        const float delta = -std::sqrt(reach * reach - h2) - q.y();
+        need[size_t(f)] = std::max(need[size_t(f)], delta);
+      }
+    }
+    std::vector<float> wide(need.size());
+    for (int f = 0; f < F; ++f) {
+      float m = 0.f;
+      for (int g = std::max(0, f - 3); g <= std::min(F - 1, f + 3); ++g) m = std::max(m, need[size_t(g)]);
+      wide[size_t(f)] = m;
+    }
+    for (int f = 0; f < F; ++f) {
+      float sum = 0.f;
+      int n = 0;
+      for (int g = std::max(0, f - 3); g <= std::min(F - 1, f + 3); ++g) sum += wide[size_t(g)], ++n;
+      drop[size_t(f)] = std::max(need[size_t(f)], sum / float(n));
+      motion.frames[size_t(f)].t.y() -= drop[size_t(f)];
+      rep.maxPelvisDropM = std::max(rep.maxPelvisDropM, double(drop[size_t(f)]));
+    }
+  }
+
   // leg IK per frame
   for (int f = 0; f < F; ++f) {
     BodyParams& p = motion.frames[size_t(f)];
-    if (D[0][size_t(f)].squaredNorm() < 1e-12f && D[1][size_t(f)].squaredNorm() < 1e-12f) continue;
+    if (D[0][size_t(f)].squaredNorm() < 1e-12f && D[1][size_t(f)].squaredNorm() < 1e-12f && drop[size_t(f)] == 0.f) continue;
     bodyForward(model, p, ws, ForwardOptions{false});
     for (int k = 0; k < 2; ++k) {
-      const Vec3& d = D[k][size_t(f)];
-      if (d.squaredNorm() < 1e-12f) continue;
+      if (D[k][size_t(f)].squaredNorm() < 1e-12f && drop[size_t(f)] == 0.f) continue;
+      const Vec3 d = D[k][size_t(f)] + Vec3(0.f, drop[size_t(f)], 0.f);  // the ankle came down with the pelvis
       rep.maxDisplacementM = std::max(rep.maxDisplacementM, double(d.norm()));
       const int h = kHip[k], kn = kKnee[k], an = kAnkle[k];
       const Vec3 a = ws.joints.row(h).transpose(), b = ws.joints.row(kn).transpose(), c = ws.joints.row(an).transpose();

@@ -117,13 +117,15 @@ RequestFile parseRequestJson(const std::string& text, const std::string& what) {
       r.candidates = int(rd.integer(v, key, 1, 64));
     } else if (key == "optimize") {
       r.optimize = rd.boolean(v, key);
+    } else if (key == "foot_lock") {
+      r.footLock = rd.boolean(v, key);
     } else if (key == "interp") {
       r.useNetworks = !rd.boolean(v, key);
     } else {
       std::string k = key.substr(0, 40);
       for (char& c : k) if (static_cast<unsigned char>(c) < 32) c = '?';
       throw Error(what + ": unknown key '" + k +
-                  "' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, interp)");
+                  "' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, interp)");
     }
   }
   if (rf.scene && rf.room) throw Error(what + ": give exactly one of scene or room");

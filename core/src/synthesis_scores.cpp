@@ -36,7 +36,11 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
     j["energy_after"] = e(res.after);
   }
   j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
-                    {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
+                    {"optimize", r4(res.seconds.optimize)}, {"foot_lock", r4(res.seconds.footLock)},
+                    {"synthesize", r4(res.seconds.total)}};
+  if (res.footLock)
+    j["foot_lock"] = {{"contact_runs", res.footLock->runs}, {"swings_lifted", res.footLock->lifted},
+                      {"unreached", res.footLock->unreached}, {"max_displacement_m", r4(res.footLock->maxDisplacementM)}};
   if (rq.optimize) {  // where the optimizer's time went (MotionOptimizerProfile)
     const MotionOptimizerProfile& p = res.optimizerProfile;
     j["timings_s"]["optimize_phases"] = {{"decoder", r4(p.decoder)}, {"body", r4(p.body)}, {"energies", r4(p.energies)},

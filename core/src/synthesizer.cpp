@@ -1,6 +1,9 @@
 // LongTermSynthesizer: request → route → CVAE sub-goal bodies → RouteNet/PoseNet segments →
 // chained sequence → MotionOptimizer. Contract in synthesizer.h.
 #include "longmotion/synthesizer.h"
+
+#include "longmotion/retrieval.h"
+#include "longmotion/seated_pose.h"
 #include "longmotion/portable_math.h"
 #include "longmotion/trace.h"
 
@@ -316,6 +319,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   const auto& soles2 = body.contactParts.at("right_foot_sole");
   const auto& glute = body.contactParts.at("gluteus");
   const float floorY = ps.sdf.floorY();
+  const FootRest rest2 = footRest(body, rq.beta, ws);
   std::vector<BodyVec> goalBodies(static_cast<size_t>(N));
   for (int i = 0; i < N; ++i) {
     const bool seatedGoal = sit && i == N - 1;
@@ -349,7 +353,17 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
       double score = 10.0 * inside / n + 2.0 * std::abs(dy);
       // seated: the feet should reach the floor with the gluteus on the seat (a posture for a
       // higher seat would put them through the floor, one for a lower seat in the air)
-      if (seatedGoal) score += (standing ? 1.0 : 0.0) + 5.0 * std::abs(soleMin + dy - floorY);
+      // captured sits rest both feet flat on the floor (heel and toe at their rest heights) and
+      // the hands low, on the thighs or the seat: the CVAE's seated samples also include legs
+      // stretched out with the toes up and arms held out, which read as a kick and a flail
+      if (seatedGoal) {
+        score += (standing ? 1.0 : 0.0) + 5.0 * std::abs(soleMin + dy - floorY);
+        const float py = ws.joints(0, 1);
+        for (int k = 0; k < 2; ++k) {
+          score += 5.0 * (std::abs(ws.joints(7 + k, 1) + dy - floorY - rest2.heel) + std::abs(ws.joints(10 + k, 1) + dy - floorY - rest2.toe));
+          score += 2.0 * std::max(0.f, ws.joints(20 + k, 1) - py - 0.05f);
+        }
+      }
       else score += standing ? 0.0 : 1.0;
       if (score < bestScore) {
         bestScore = score;
@@ -369,6 +383,18 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     const SubgoalFitResult fr = fitSubgoalBodies(body, prior, one, beta, {BodyState::Seated}, {g},
                                                  [&](nn::Tape& t, nn::Var p) { return sdfDistance(t, ps.sdf, p); });
     goalBodies.back() = Eigen::Map<const BodyVec>(fr.bodies.ptr());
+    // the captured sits' end posture: feet flat in front of the knees, hands on the thighs
+    BodyParams sp = bodyParamsOf(goalBodies.back().data(), prior, rq.beta);
+    SeatedPoseOptions so;
+    so.floorY = floorY;
+    seatedPose(body, sp, so, ws);
+    goalBodies.back().segment<kPoseLatent>(9) = prior.encodeMean(sp.pose);
+    // the re-encoded posture sits the gluteus a little differently: put it back onto the seat top
+    const BodyParams settled = bodyParamsOf(goalBodies.back().data(), prior, rq.beta);
+    bodyForward(body, settled, ws, ForwardOptions{true});
+    float gluteLow = 1e9f;
+    for (int q : glute) gluteLow = std::min(gluteLow, ws.vertices(q, 1));
+    goalBodies.back()[1] += sit->seatHeight - gluteLow;
   }
   for (const BodyVec& g : goalBodies) trace("subgoals.body", g.data(), size_t(g.size()));
   res.seconds.subgoals = since(t1);
@@ -424,6 +450,28 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   if (pred.shape != seg.interp.shape)
     throw Error("synthesize: segment method '" + method.name + "' returned shape " + pred.shape.str() + ", expected " +
                 seg.interp.shape.str());
+  // Each segment is blended (retrieval.h blendSegment) so that it meets its end body: the
+  // predicted in-betweens do not end exactly at the given end body (a sit's last predicted frames
+  // sit ~10 cm lower than the fitted seated body), and the hard anchor would otherwise close the
+  // gap within the last frame or two — a kick of the legs and arms. The would-be frame after the
+  // last prediction is extrapolated linearly (t, p, h) and the offset to the end body is eased in
+  // over the segment; the start already matches.
+  nn::Tensor blended = pred;
+  {
+    std::vector<BodyVec> seg62(static_cast<size_t>(kSegmentFrames)), mid;
+    for (int s = 0; s < S; ++s) {
+      const float* ps = pred.ptr() + size_t(s) * kSegT * kBodyVec;
+      const BodyVec a = Eigen::Map<const BodyVec>(seg.start.ptr() + size_t(s) * kBodyVec);
+      const BodyVec b = Eigen::Map<const BodyVec>(seg.end.ptr() + size_t(s) * kBodyVec);
+      seg62.front() = a;
+      for (int k = 0; k < kSegT; ++k) seg62[size_t(k + 1)] = Eigen::Map<const BodyVec>(ps + size_t(k) * kBodyVec);
+      BodyVec next = 2.f * seg62[size_t(kSegT)] - seg62[size_t(kSegT - 1)];
+      next.segment<6>(3) = seg62[size_t(kSegT)].segment<6>(3);
+      seg62.back() = next;
+      blendSegment(seg62, a, b, mid);
+      for (int k = 0; k < kSegT; ++k) std::copy_n(mid[size_t(k)].data(), kBodyVec, blended.ptr() + (size_t(s) * kSegT + k) * kBodyVec);
+    }
+  }
   // chain: body 0, 60 frames, body 1, 60 frames, …, body N−1
   std::vector<MotionFrame> mf;
   mf.reserve(size_t(S * (kSegT + 1) + 1));
@@ -439,7 +487,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     res.subgoalFrames.push_back(int(mf.size()));
     push(goalBodies[size_t(s)]);
     for (int k = 0; k < kSegT; ++k) {
-      BodyVec v = Eigen::Map<const BodyVec>(pred.ptr() + (size_t(s) * kSegT + k) * kBodyVec);
+      BodyVec v = Eigen::Map<const BodyVec>(blended.ptr() + (size_t(s) * kSegT + k) * kBodyVec);
       if (!segPaper) v = bodyVecToWorld(v, segFrames[size_t(s)], rest);
       push(v);
     }
@@ -502,6 +550,14 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   res.motion.fps = 30.f;
   res.motion.beta = rq.beta;
   res.motion.frames = decodeMotionFrames(prior, mf, rq.beta);
+  if (rq.optimize && rq.footLock) {
+    report("foot lock", 0.99);
+    const auto t4 = Clock::now();
+    FootLockOptions fo;
+    fo.floorY = floorY;
+    res.footLock = footLock(body, res.motion, fo, ws);
+    res.seconds.footLock = since(t4);
+  }
   for (int f : res.subgoalFrames) res.subgoalBodies.push_back(res.motion.frames[size_t(f)]);
   res.sit = sit;
   res.seconds.total = since(t0);

@@ -6,15 +6,16 @@
 // displacement D(f) of the rigid foot (ankle and toe move together; the ankle's world rotation is
 // kept) and moves the ankle by it with twoBoneIk:
 //   contact run [b, e) (foot_contact.h labels of the input motion): the toe's floor position is
-//     fixed at its mean over the run, and the lower of heel and toe is brought to its rest height
-//     above the floor (neither floating nor through the floor);
+//     fixed at its mean over the run, and the foot's lowest sole vertex ("left_foot_sole" /
+//     "right_foot_sole" contact part) is brought onto the floor (neither floating nor through it);
 //   swing between two runs: D eases (smoothstep) from its value at the end of one run to its value
 //     at the start of the next, so the foot leaves and lands continuously; then the foot is raised
 //     until the toe clears the floor by at least clearance(s) = min(maxClearance, clearancePerStep
 //     × step length) × sin(π s), s ∈ [0, 1] the swing phase (captured swing feet rise 8–10 cm at
 //     mid-swing for a 0.6 m step; a foot that shuffles in place barely lifts);
 //   before the first / after the last run D is that run's boundary value.
-// The pelvis, spine, arms and head are unchanged. Deterministic; elementary functions from
+// The spine, arms and head keep their rotations; the pelvis only comes down where a leg cannot
+// otherwise reach its foot (pelvisDrop). Deterministic; elementary functions from
 // portable_math.h (same bits natively and in WebAssembly).
 #pragma once
 #include "longmotion/body_model.h"
@@ -48,14 +49,22 @@ struct FootLockOptions {
   float maxClearance = 0.09f;    ///< toe clearance at mid-swing for long steps (m)
   float clearancePerStep = 0.15f;///< clearance per metre of step length (short steps lift less)
   int minSwingFrames = 4;        ///< shorter swings are not lifted
+  /// A frame in which neither foot is labelled keeps its lower foot planted when that foot's sole
+  /// is within supportHeightM of the floor (walks have no flight phase; jumps still fly).
+  bool keepSupport = true;
+  /// Lower the pelvis where a displaced ankle is out of the leg's reach (eased over ±3 frames);
+  /// false leaves the root as it is and the IK clamps.
+  bool pelvisDrop = true;
+  float supportHeightM = 0.05f;
 };
 
 struct FootLockReport {
-  FootContacts labels;          ///< contact labels of the input motion
+  FootContacts labels;          ///< contact labels used (the input motion's, with keepSupport's additions)
   int runs = 0;                 ///< contact runs (both feet)
   int lifted = 0;               ///< swings lifted
   int unreached = 0;            ///< leg solves clamped by the reach limit (frames × legs)
   double maxDisplacementM = 0;  ///< largest |D| applied
+  double maxPelvisDropM = 0;    ///< largest pelvis drop (pelvisDrop)
 };
 
 /// Runs the stage on `motion` in place (its frames' pose rotations of hips, knees and ankles).

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "longmotion/foot_lock.h"
 #include "longmotion/motion_optimizer.h"
 #include "longmotion/networks.h"
 #include "longmotion/planner.h"
@@ -82,6 +83,9 @@ struct SynthesisRequest {
   std::uint64_t seed = 1;
   int candidates = 6;             ///< CVAE samples per sub-goal; the best by collision + contact is kept
   bool optimize = true;           ///< run the MotionOptimizer
+  /// After the MotionOptimizer (only when optimize is on): the foot-lock stage (foot_lock.h) —
+  /// planted feet fixed on the floor, swing feet lifted, legs solved with two-bone IK.
+  bool footLock = true;
   bool useNetworks = true;        ///< false: linear interpolation between the sub-goal bodies (baseline)
   /// Default: two stages at lr 0.01 with a 10× heavier smoothness term and E_foot 3 (stage 1:
   /// 20 it, contact 1, collision 2, smooth 5; stage 2: 50 it, 0.5, 1, 5, foot 3; E_col per 100 vertices, see
@@ -99,7 +103,7 @@ struct SynthesisRequest {
 void validateRequest(const SynthesisRequest& r);
 
 struct StageTimes {
-  double plan = 0, subgoals = 0, segments = 0, optimize = 0, total = 0;
+  double plan = 0, subgoals = 0, segments = 0, optimize = 0, footLock = 0, total = 0;
 };
 
 struct SynthesisResult {
@@ -111,6 +115,7 @@ struct SynthesisResult {
   MotionEnergies before, after;         ///< optimizer energies (zero when not optimized)
   std::vector<MotionEnergies> history;
   MotionOptimizerProfile optimizerProfile;  ///< where the optimizer's time went
+  std::optional<FootLockReport> footLock;   ///< the foot-lock stage's labels and counts (when it ran)
   std::optional<SitTarget> sit;         ///< the seat used (sit)
   StageTimes seconds;
 };
