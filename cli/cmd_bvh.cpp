@@ -5,6 +5,7 @@
 
 #include "cli.h"
 #include "longmotion/bvh.h"
+#include "longmotion/filmstrip.h"
 #include "longmotion/gltf_export.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/retarget.h"
@@ -14,15 +15,18 @@ namespace lm::cli {
 int inspectBvh(const std::vector<std::string>& argv) {
   if (argv.empty() || argv[0] == "--help" || argv[0] == "-h") {
     std::printf(
-        "usage: longmotion inspect bvh FILE.bvh [--out FILE.glb] [--json] [--mirror] [--no-beta]\n"
+        "usage: longmotion inspect bvh FILE.bvh [--out FILE.glb] [--film FILE.png [--film-frames N]] [--json] [--mirror]\n"
+        "         [--no-beta]\n"
         "  Parses a BVH clip (CMU ASF, CMU MotionBuilder-friendly, DAZ-friendly or iClone CC_Base\n"
         "  skeletons), retargets it onto the default body at 30 fps with beta fitted to the subject's\n"
         "  bone lengths, and reports frames, fps, seconds, bone_direction_cos_p05 (5th percentile of\n"
         "  the cosine between our bones and the source's), foot_floor_err_m (median lowest-foot height\n"
-        "  over stance frames) and beta. --mirror writes the left-right mirror image.\n");
+        "  over stance frames) and beta. --mirror writes the left-right mirror image. --film renders a\n"
+        "  filmstrip PNG of N (default 8) evenly spaced frames on a checkerboard floor.\n");
     return argv.empty() ? 2 : 0;
   }
-  Args a(argv, {"json", "mirror", "no-beta"}, {"out"}, "inspect bvh");
+  Args a(argv, {"json", "mirror", "no-beta"}, {"out", "film", "film-frames"}, "inspect bvh");
+  const int filmFrames = a.integer("film-frames", 8, 1, 256);
   if (a.positional().size() != 1) throw Error("inspect bvh: expected one BVH file");
   const std::string path = a.positional()[0];
   const BvhClip clip = loadBvh(path);
@@ -55,6 +59,12 @@ int inspectBvh(const std::vector<std::string>& argv) {
     writeGlb(a.get("out"), c);
     j["out"] = a.get("out");
   }
+  if (a.has("film")) {
+    FilmstripOptions fo;
+    fo.panels = filmFrames;
+    writePng(a.get("film"), renderFilmstrip(model, m, nullptr, fo));
+    j["film"] = a.get("film");
+  }
   if (a.has("json")) {
     std::printf("%s\n", j.dump().c_str());
   } else {
@@ -63,6 +73,7 @@ int inspectBvh(const std::vector<std::string>& argv) {
     std::printf("  bone direction cos p05 %.4f (min %.4f), foot floor error %.3f m, bone length rms %.3f m\n",
                 rep.boneDirectionCosP05, rep.boneDirectionCosMin, rep.footFloorErrM, rep.boneLengthRmsM);
     if (a.has("out")) std::printf("  wrote %s\n", a.get("out").c_str());
+    if (a.has("film")) std::printf("  wrote %s\n", a.get("film").c_str());
   }
   return 0;
 }

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "longmotion/filmstrip.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/motion_export.h"
 #include "longmotion/request_json.h"
@@ -59,7 +60,8 @@ std::vector<Eigen::Vector2f> parseVia(const std::string& s) {
 }
 
 struct Outputs {
-  std::string glb, motionJson, npz, bvh, png;
+  std::string glb, motionJson, npz, bvh, png, film;
+  int filmFrames = 8;
   bool subgoals = true;
 };
 
@@ -112,8 +114,14 @@ json runAndWrite(const Scene& sceneIn, const std::string& sceneName, SynthesisRe
   if (!out.npz.empty()) writeAmassNpz(out.npz, body, res.motion);
   if (!out.bvh.empty()) writeMotionBvh(out.bvh, body, res.motion);
   if (!out.png.empty()) writePng(out.png, renderSynthesisTopView(ps, res));
+  if (!out.film.empty()) {
+    FilmstripOptions fo;
+    fo.panels = out.filmFrames;
+    writePng(out.film, renderFilmstrip(body, res.motion, &ps.scene, fo));
+  }
   json files = json::object();
-  for (auto [k, v] : {std::pair<const char*, std::string>{"glb", out.glb}, {"json", out.motionJson}, {"npz", out.npz}, {"bvh", out.bvh}, {"png", out.png}})
+  for (auto [k, v] : {std::pair<const char*, std::string>{"glb", out.glb}, {"json", out.motionJson}, {"npz", out.npz}, {"bvh", out.bvh},
+                      {"png", out.png}, {"film", out.film}})
     if (!v.empty()) files[k] = v;
   j["files"] = files;
   return j;
@@ -142,6 +150,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         --start x,z[,heading_deg] --end x,z[,heading_deg] [--via \"x,z;x,z\"] [--action walk|sit|lie]\n"
         "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
+        "         [--film FILE.png [--film-frames N]]\n"
         "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--interp] [--json]\n"
         "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
@@ -154,12 +163,14 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "  penetration_max, foot_skate_mps, goal_err_m, sit_success, per-stage timings.\n"
         "  --request FILE.json fills the request from a file ({\"scene\"|\"room\", \"up\", \"scale\", \"start\":[x,z,h?],\n"
         "  \"end\", \"via\":[[x,z],...], \"action\", \"beta\":[..10], \"seed\", \"candidates\", \"optimize\", \"interp\"});\n"
-        "  flags given as well override the file's values.\n");
+        "  flags given as well override the file's values.\n"
+        "  --film FILE.png renders a filmstrip: N (default 8, --film-frames) evenly spaced frames of the\n"
+        "  body in the scene, each panel labelled with its time.\n");
     return 0;
   }
   Args a(argv, {"json", "no-optimize", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
-          "models", "model", "candidates", "stages", "request"},
+          "models", "model", "candidates", "stages", "request", "film", "film-frames"},
          "synthesize");
   // --request FILE.json first; every flag given overrides the file.
   RequestFile rf;
@@ -220,6 +231,8 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   out.npz = a.get("npz", "");
   out.bvh = a.get("bvh", "");
   out.png = a.get("png", "");
+  out.film = a.get("film", "");
+  out.filmFrames = a.integer("film-frames", 8, 1, 256);
   out.subgoals = !a.has("no-subgoals");
   const json j = runAndWrite(scene, name, rq, modelsDir(a), parseNetVariant(a.get("model", "ours"), "--model"), out, a.has("json"));
   if (a.has("json")) std::printf("%s\n", j.dump().c_str());
@@ -230,14 +243,14 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
 int demo(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
-        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--models DIR] [--json]\n"
+        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--film FILE.png [--film-frames N]] [--models DIR] [--json]\n"
         "  The main job: in a fixed generated room (seed 7, parametric furniture) the default body walks\n"
         "  from the door across the room around the furniture and sits on the sofa, with the committed\n"
         "  weights. Writes out/demo.glb (room + animated body + gray sub-goal bodies) and\n"
-        "  out/demo_topview.png (route and path), and prints the summary.\n");
+        "  out/demo_topview.png (route and path), and prints the summary. --film writes a filmstrip PNG.\n");
     return 0;
   }
-  Args a(argv, {"json"}, {"out", "png", "models"}, "demo");
+  Args a(argv, {"json"}, {"out", "png", "models", "film", "film-frames"}, "demo");
   RoomOptions ro;
   ro.seed = 7;
   const GeneratedRoom room = generateRoom(ro);
@@ -255,6 +268,8 @@ int demo(const std::vector<std::string>& argv) {
   Outputs out;
   out.glb = a.get("out", "out/demo.glb");
   out.png = a.get("png", "out/demo_topview.png");
+  out.film = a.get("film", "");
+  out.filmFrames = a.integer("film-frames", 8, 1, 256);
   json j = runAndWrite(room.scene, "demo room (seed 7)", rq, modelsDir(a), NetVariant::Ours, out, a.has("json"));
   if (a.has("json")) std::printf("%s\n", j.dump().c_str());
   else {

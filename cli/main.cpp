@@ -47,7 +47,7 @@ struct Entry {
 const std::vector<Entry>& inspectTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::inspectBody, "the body model: sizes, stature, closedness, contacts; --out GLB"},
-      {"bvh", lm::cli::inspectBvh, "a BVH clip retargeted onto the default body: fidelity metrics; --out GLB"},
+      {"bvh", lm::cli::inspectBvh, "a BVH clip retargeted onto the default body: fidelity metrics; --out GLB, --film PNG"},
       {"poses", lm::cli::inspectPoses, "the default body in rest and sample poses + a short animation; --out GLB"},
       {"scene", lm::cli::inspectScene, "a scene file or --room SEED: bounds, SDF, walkable area, seats, beds; --png, --out"},
   };
@@ -117,7 +117,7 @@ int eval(const std::vector<std::string>& a) {
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
       {"demo", lm::cli::demo, "the main job: a person walks across a generated room and sits on the sofa -> out/demo.glb"},
-      {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH"},
+      {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH, filmstrip PNG"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
