@@ -24,9 +24,11 @@ int benchSynth(const std::vector<std::string>& args);
 int trainPosePrior(const std::vector<std::string>& args);
 int trainNets(const std::string& kind, const std::vector<std::string>& args);
 int trainPack(const std::vector<std::string>& args);
+int trainRealismEncoder(const std::vector<std::string>& args);
 // eval subjects
 int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
+int evalFid(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
@@ -82,6 +84,7 @@ const std::vector<Entry>& trainTable() {
       {"cvae", [](const std::vector<std::string>& a) { return lm::cli::trainNets("cvae", a); }, "SubgoalCVAE: bodies at sub-goals from the scene around them"},
       {"basenet", [](const std::vector<std::string>& a) { return lm::cli::trainNets("base", a); }, "BaseNet: route and pose in one network"},
       {"all", [](const std::vector<std::string>& a) { return lm::cli::trainNets("all", a); }, "every learned stage, both variants, ablations; test evaluation"},
+      {"realism-encoder", lm::cli::trainRealismEncoder, "the realism encoder (2-s joint windows -> 64-d feature for eval fid)"},
       {"pack", lm::cli::trainPack, "pack network files of one kind and config into one ensemble file (Q8)"},
   };
   return t;
@@ -97,6 +100,7 @@ const std::vector<Entry>& datasetTable() {
 const std::vector<Entry>& evalTable() {
   static const std::vector<Entry> t = {
       {"recon", lm::cli::evalRecon, "reconstruction of held-out segments and sub-goal samples for every trained network"},
+      {"fid", lm::cli::evalFid, "realism FID reference numbers on captured motion: train vs test floor, halves, corrupted copies"},
       {"all", lm::cli::evalAll, "the paper's tables: every baseline, long-term runs in held-out rooms, report (also: eval --options)"},
   };
   return t;
