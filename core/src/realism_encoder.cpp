@@ -147,6 +147,7 @@ RealismEncoder::RealismEncoder(uint64_t seed) {
     in = kUpChannels[k];
   }
   decOut_ = nn::Linear(params_, "realism.dec_out", in, kRealismFrameDim, rng);
+  cls_ = nn::Linear(params_, "realism.cls", kRealismFeatureDim, 1, rng);
 }
 
 void RealismEncoder::load(const std::string& path) {
@@ -211,6 +212,36 @@ nn::Var RealismEncoder::decode(nn::Tape& t, nn::Var z) const {
   for (size_t k = 0; k < up_.size(); ++k) h = upsample(t, h, up_[k], refine_[k], kUpChannels[k]);
   const int T = h.shape()[1];
   return decOut_(t, nn::slice(h, 1, (T - kRealismFrames) / 2, kRealismFrames));
+}
+
+nn::Var RealismEncoder::realismLogit(nn::Tape& t, nn::Var z) const { return cls_(t, z); }
+
+void corruptRealismWindow(RealismWindow& w, RealismCorruption kind, nn::Rng& rng) {
+  switch (kind) {
+    case RealismCorruption::FootDrift: {
+      const float speed = rng.uniform(0.05f, 0.5f), dir = rng.uniform(0.0f, float(2.0 * M_PI));
+      const float vx = speed * float(pm::sin(dir)) / kRealismFps, vz = speed * float(pm::cos(dir)) / kRealismFps;
+      const int which = int(rng.next() % 3);  // 0 left, 1 right, 2 both
+      for (int k = 0; k < kRealismFrames; ++k)
+        for (int j : {7, 8, 10, 11}) {
+          const bool left = j == 7 || j == 10;
+          if (which == 2 || (which == 0) == left) w.joints(k, 3 * j) += vx * k, w.joints(k, 3 * j + 2) += vz * k;
+        }
+      break;
+    }
+    case RealismCorruption::Jitter: {
+      const float sigma = rng.uniform(0.005f, 0.03f);
+      for (int k = 0; k < kRealismFrames; ++k)
+        for (int c = 0; c < kRealismPosDim; ++c) w.joints(k, c) += sigma * rng.normal();
+      break;
+    }
+    case RealismCorruption::Float: {
+      const float h = rng.uniform(0.03f, 0.2f) * (rng.uniform() < 0.5f ? -1.0f : 1.0f);
+      for (int k = 0; k < kRealismFrames; ++k)
+        for (int j = 0; j < kRealismJoints; ++j) w.joints(k, 3 * j + 1) += h;
+      break;
+    }
+  }
 }
 
 Eigen::MatrixXd RealismEncoder::encode(const std::vector<RealismWindow>& windows) const {
@@ -316,14 +347,14 @@ std::vector<Points> jitterCopy(const std::vector<Points>& joints, float sigmaM, 
 }
 
 RealismReference realismReference(const RealismEncoder& encoder, const std::vector<CapturedJoints>& train,
-                                  const std::vector<CapturedJoints>& test, int stride) {
+                                  const std::vector<CapturedJoints>& test, int stride, const RealismCorruptionParams& cp) {
   std::vector<std::vector<Points>> tr, te, halfA, halfB, slide, jit;
   for (const auto& c : train) tr.push_back(c.joints);
   for (size_t i = 0; i < test.size(); ++i) {
     te.push_back(test[i].joints);
     (i % 2 == 0 ? halfA : halfB).push_back(test[i].joints);
-    slide.push_back(footSlideCopy(test[i].joints, kRealismFps));
-    jit.push_back(jitterCopy(test[i].joints, 0.01f, 1 + i));
+    slide.push_back(footSlideCopy(test[i].joints, kRealismFps, cp.slideAmplitudeM, cp.slidePeriodS));
+    jit.push_back(jitterCopy(test[i].joints, cp.jitterM, 1 + i));
   }
   const Eigen::MatrixXd fTr = realismFeatures(encoder, tr, kRealismFps, 0.0f, stride);
   const Eigen::MatrixXd fTe = realismFeatures(encoder, te, kRealismFps, 0.0f, stride);

@@ -88,6 +88,9 @@ class RealismEncoder {
   /// z [B, 64] → reconstruction [B, 60, 132] (normalized units).
   nn::Var decode(nn::Tape& t, nn::Var z) const;
 
+  /// Training head: features [B, 64] → realism logit [B, 1] (captured > 0, corrupted < 0).
+  nn::Var realismLogit(nn::Tape& t, nn::Var z) const;
+
   /// Features of windows, one row each (N × 64; N = 0 gives 0 × 64). Deterministic: the same
   /// windows and weights give the same bits. Batches of 256 windows on one tape.
   Eigen::MatrixXd encode(const std::vector<RealismWindow>& windows) const;
@@ -104,7 +107,18 @@ class RealismEncoder {
   std::vector<nn::Linear> up_;    ///< transposed convolutions [2·out, in]
   std::vector<nn::Linear> refine_;  ///< kernel-3 convolutions [out, 3·out]
   nn::Linear decOut_;             ///< → 132
+  nn::Linear cls_;                ///< 64 → 1, the training head
 };
+
+/// Artifacts of synthesized motion, applied to a canonical window in place (training negatives
+/// for the realism head; every parameter drawn from rng):
+///   FootDrift  the ankles and feet (7, 8, 10, 11) of one foot or both drift in a straight line
+///              from frame 0, random horizontal direction, 0.05–0.5 m/s;
+///   Jitter     every coordinate + N(0, σ²), σ ∈ [0.005, 0.03] m;
+///   Float      the whole body floats or sinks by 3–20 cm.
+enum class RealismCorruption { FootDrift, Jitter, Float };
+constexpr int kRealismCorruptions = 3;
+void corruptRealismWindow(RealismWindow& w, RealismCorruption kind, nn::Rng& rng);
 
 /// Features (N × 64) of all windows of several joint sequences (realismWindows of each, stacked
 /// in order). Sequences shorter than one window contribute nothing.
@@ -153,12 +167,19 @@ struct RealismReference {
   double trainVsTest = 0;     ///< FID(captured train, captured test): the floor
   double testHalves = 0;      ///< FID(test clips 0, 2, 4, … ; test clips 1, 3, 5, …): split noise
   double testVsSelf = 0;      ///< FID(test, test) (≈ 0)
-  double footSlide = 0;       ///< FID(test, footSlideCopy of every test clip) (defaults)
-  double jitter = 0;          ///< FID(test, jitterCopy of every test clip) (defaults)
+  double footSlide = 0;       ///< FID(test, footSlideCopy of every test clip)
+  double jitter = 0;          ///< FID(test, jitterCopy of every test clip)
+};
+/// The corruptions realismReference applies to the test clips.
+struct RealismCorruptionParams {
+  float slideAmplitudeM = 0.08f;  ///< footSlideCopy amplitude (default: feet slide at 0.50 m/s)
+  float slidePeriodS = 1.0f;      ///< footSlideCopy period
+  float jitterM = 0.01f;          ///< jitterCopy σ
 };
 /// Computes them from train and test clips' joints (30 fps, floor y = 0; no mirror images in
 /// `test`). Throws lm::Error when a set yields fewer than 2 windows.
 RealismReference realismReference(const RealismEncoder& encoder, const std::vector<CapturedJoints>& train,
-                                  const std::vector<CapturedJoints>& test, int stride = kRealismDefaultStride);
+                                  const std::vector<CapturedJoints>& test, int stride = kRealismDefaultStride,
+                                  const RealismCorruptionParams& corruption = {});
 
 }  // namespace lm
