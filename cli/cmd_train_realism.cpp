@@ -1,6 +1,7 @@
 // `longmotion train realism-encoder`: trains the realism encoder (realism_encoder.h) as the
-// encoder of a window autoencoder on the captured training subjects and their mirror images,
-// data-parallel over --threads replicas, with a progress line, a CSV log and an SVG plot.
+// encoder of a window autoencoder with a realism head (captured vs corrupted windows) on the
+// captured training subjects and their mirror images, data-parallel over --threads replicas, with
+// a progress line, a CSV log and an SVG plot.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -69,14 +70,17 @@ double reconLoss(const RealismEncoder& enc, const std::vector<RealismWindow>& w,
 int trainRealismEncoder(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
-        "usage: longmotion train realism-encoder [--data DIR] [--epochs N] [--batch B] [--lr LR] [--stride S]\n"
+        "usage: longmotion train realism-encoder [--data DIR] [--epochs N] [--batch B] [--lr LR] [--stride S] [--realism W]\n"
         "                                        [--threads T] [--seed S] [--limit N] [--out FILE] [--log DIR]\n"
         "  Trains the realism encoder (2-s canonical windows of the 22 body joints -> 64-d feature; the\n"
         "  FID of `longmotion eval fid`) as the encoder of an autoencoder on the training subjects of\n"
         "  DIR/mocap/cmu (default $LONGMOTION_DATA or ../shared/data) and their mirror images, windows\n"
         "  every S frames (default 5); validation on the validation subject. Writes FILE (default\n"
         "  models/realism_encoder.safetensors, Q8) every 5 epochs and at the end, and LOG/realism_encoder.csv\n"
-        "  + .svg (default models/logs). --limit N: only the first N clips of each split (tests).\n");
+        "  + .svg (default models/logs). --limit N: only the first N clips of each split (tests).\n"
+        "  --realism W: weight of the realism head's cross-entropy (default 3; 0 = a plain autoencoder):\n"
+        "  every other window of a batch is corrupted (foot drift half of the time, else jitter or\n"
+        "  float / sink) and a linear head on the feature tells captured from corrupted.\n");
     return 0;
   }
   Args a(argv, {}, {"data", "epochs", "batch", "lr", "stride", "threads", "seed", "limit", "out", "log", "realism"},
@@ -89,7 +93,7 @@ int trainRealismEncoder(const std::vector<std::string>& argv) {
   const int threads = a.integer("threads", 2, 1, 64);
   const int seed = a.integer("seed", 1, 0, 1 << 30);
   const int limit = a.integer("limit", 0, 0, 100000);
-  const float wReal = float(a.number("realism", 1.0, 0.0, 100.0));
+  const float wReal = float(a.number("realism", 3.0, 0.0, 100.0));
   const char* me = std::getenv("LONGMOTION_MODELS");
   const std::string out = a.get("out", std::string(me && *me ? me : "models") + "/realism_encoder.safetensors");
   const std::string logDir = a.get("log", "models/logs");

@@ -21,6 +21,7 @@ std::string dataDir() {
   const char* e = std::getenv("LONGMOTION_DATA");
   return e ? e : std::string(LM_SOURCE_DIR) + "/../shared/data";
 }
+constexpr int kTrainClips = 12, kTestClips = 8;  // first clips of each split (seconds to retarget)
 std::string encoderPath() { return std::string(LM_SOURCE_DIR) + "/models/realism_encoder.safetensors"; }
 
 const RealismEncoder& committedEncoder() {
@@ -171,4 +172,25 @@ BOOST_AUTO_TEST_CASE(committed_encoder_loads_and_encodes_deterministically) {
   BOOST_TEST((fresh.encode(w) - a).cwiseAbs().maxCoeff() > 1e-3);
   // another network's file is refused with its name
   BOOST_CHECK_THROW(fresh.load(std::string(LM_SOURCE_DIR) + "/models/pose_prior.safetensors"), Error);
+}
+
+BOOST_AUTO_TEST_CASE(captured_test_scores_near_zero_against_itself_and_a_foot_sliding_copy_worse_than_the_floor) {
+  // the first clips of each split keep this to seconds; the full numbers: `longmotion eval fid`
+  const auto& body = testing_models::mannequin();
+  const auto train = capturedJoints(dataDir(), Split::Train, body, false, kTrainClips);
+  const auto test = capturedJoints(dataDir(), Split::Test, body, false, kTestClips);
+  const RealismReference r = realismReference(committedEncoder(), train, test);
+  BOOST_TEST_MESSAGE("train " << r.trainWindows << " / test " << r.testWindows << " windows: floor " << r.trainVsTest << ", halves "
+                              << r.testHalves << ", self " << r.testVsSelf << ", foot slide " << r.footSlide << ", jitter " << r.jitter);
+  BOOST_TEST(r.testVsSelf < 1e-6);
+  BOOST_TEST(r.footSlide > 2.0 * r.trainVsTest);
+  BOOST_TEST(r.jitter > 2.0 * r.trainVsTest);
+  // a gentler slide still scores above the self distance by a wide margin, a stronger one higher
+  RealismCorruptionParams gentle, strong;
+  gentle.slideAmplitudeM = 0.04f, strong.slideAmplitudeM = 0.15f;
+  const double fg = realismReference(committedEncoder(), train, test, kRealismDefaultStride, gentle).footSlide;
+  const double fs = realismReference(committedEncoder(), train, test, kRealismDefaultStride, strong).footSlide;
+  BOOST_TEST_MESSAGE("foot slide 0.25 m/s " << fg << ", 0.94 m/s " << fs);
+  BOOST_TEST(fg < r.footSlide);
+  BOOST_TEST(fs > r.footSlide);
 }

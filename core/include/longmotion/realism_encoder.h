@@ -16,8 +16,13 @@
 // Linear 128 → 64. It is trained as the encoder of an autoencoder (decoder: Linear 64 → 8 × 128,
 // three ×2 transposed convolutions (kernel 2, stride 2) each followed by a kernel-3 convolution,
 // 8 → 64 frames cropped to 60, Linear → 132) on the captured training subjects and their mirror
-// images; `longmotion train realism-encoder` trains it, models/README.md gives the recipe.
-// Parameter names "realism.enc<k>", "realism.fc", "realism.dec_*", "realism.norm_mean" / "norm_std".
+// images, together with a realism head (Linear 64 → 1, captured vs corrupted windows, see
+// corruptRealismWindow): a plain autoencoder's feature barely moves when the feet slide (its
+// 64 dimensions spend themselves on the large pose and path variations), and sliding feet,
+// jitter and floating are what synthesized motion gets wrong. `longmotion train
+// realism-encoder` trains it; models/README.md gives the recipe and numbers.
+// Parameter names "realism.enc<k>", "realism.fc", "realism.dec_*", "realism.cls", "realism.norm_mean" /
+// "norm_std"; the file's metadata "format" is "longmotion-realism-encoder-1".
 #pragma once
 #include <Eigen/Core>
 #include <map>
