@@ -280,7 +280,10 @@ BOOST_AUTO_TEST_CASE(anchors_and_contact_selection) {
   BOOST_TEST(std::abs(none.frames[F / 2].t.y() - pb.frames[F / 2].t.y()) < 0.01f);
 }
 
-BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
+namespace {
+// The full energy's gradient against central differences, with E_foot from pivot runs (no
+// footContacts) or from the given per-frame foot contact bits.
+void checkEnergyGradient(const std::vector<std::uint8_t>& footContacts) {
   Scene s = boxesScene({{Vec3(-2, -0.3f, -2), Vec3(2, 0, 2)}, {Vec3(0.05f, 0.2f, -0.5f), Vec3(0.8f, 1.2f, 0.5f)}});
   SceneSDF sdf = buildSdf(s);
   ContactIndex ci = buildContacts(s);
@@ -295,6 +298,7 @@ BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
   pb.contacts = &ci;
   pb.anchors = {0};
   pb.contactParts = {kContactFeet, kContactSeated | kContactLeftHand, kContactFeet | kContactBack};
+  pb.footContacts = footContacts;
   MotionOptimizerOptions opt;
   opt.sampleVertices = 60;
   opt.partVertices = 6;
@@ -344,6 +348,35 @@ BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) {
       BOOST_TEST(ok, "frame " << f << " block " << block << ": analytic " << an << " vs finite difference " << fd);
     }
   BOOST_TEST(checked == 12);
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(energy_gradient_matches_finite_differences) { checkEnergyGradient({}); }
+
+BOOST_AUTO_TEST_CASE(energy_gradient_with_foot_contacts_matches_finite_differences) {
+  // both feet held in frames 0 and 2, the left alone in frame 1: two runs of the left foot's
+  // targets, two one-frame runs of the right
+  checkEnergyGradient({3, 1, 3});
+}
+
+BOOST_AUTO_TEST_CASE(foot_contacts_hold_each_labelled_foot) {
+  // a body gliding 3 cm per frame with both feet labelled down: E_foot > 0 from both feet, and
+  // zero when no foot is labelled
+  std::vector<BodyParams> bodies(4, standing());
+  for (int f = 0; f < 4; ++f) bodies[f].t = Vec3(0.03f * f, 0.f, 0.f);
+  MotionProblem pb = problemFor(encodeMotionFrames(prior(), bodies));
+  const MotionStage st{1, 0.02f, 0.f, 0.f, 0.f, 1.f};
+  pb.footContacts.assign(4, 3);
+  const double both = evaluateMotion(pb, pb.frames, st, {}, nullptr, true).foot;
+  pb.footContacts.assign(4, 1);
+  const double left = evaluateMotion(pb, pb.frames, st, {}, nullptr, true).foot;
+  pb.footContacts.assign(4, 0);
+  const double none = evaluateMotion(pb, pb.frames, st, {}, nullptr, true).foot;
+  BOOST_TEST(left > 0.0);
+  BOOST_TEST(std::abs(both - 2.0 * left) < 0.05 * both);
+  BOOST_TEST(none == 0.0);
+  pb.footContacts.assign(3, 1);
+  BOOST_CHECK_THROW(evaluateMotion(pb, pb.frames, st, {}, nullptr, true), Error);
 }
 
 BOOST_AUTO_TEST_CASE(chunked_evaluation_matches_all_frames_at_once) {

@@ -153,6 +153,10 @@ class Engine {
   /// pivotLabelsOnce, the labels of the first call are kept and only the runs' targets are
   /// re-averaged from the current X_.
   void findPivots() {
+    if (!pb_.footContacts.empty()) {
+      contactRuns();
+      return;
+    }
     const bool keepLabels = opt_.pivotLabelsOnce && labelsFixed_;
     runs_.clear();
     if (!keepLabels) pivot_.assign(F_, -1);
@@ -188,6 +192,32 @@ class Engine {
     pivot_ = lab;
     labelsFixed_ = true;
     buildRuns(lab, ankle);
+  }
+
+  /// Contact mode (MotionProblem::footContacts): per foot, the runs of frames in which it is
+  /// labelled in contact, each with its target (mean sole position over the run, from the
+  /// current motion).
+  void contactRuns() {
+    for (int k = 0; k < 2; ++k) {
+      footRuns_[k].clear();
+      const std::size_t off = 2 + (k ? part_[0].size() : 0);
+      const std::vector<int>& sole = part_[k];
+      for (int b = 0; b < F_;) {
+        if (!((pb_.footContacts[std::size_t(b)] >> k) & 1u)) { ++b; continue; }
+        int e = b + 1;
+        while (e < F_ && ((pb_.footContacts[std::size_t(e)] >> k) & 1u)) ++e;
+        Run run;
+        run.begin = b, run.end = e, run.foot = k;
+        run.target = Points::Zero(int(sole.size()), 3);
+        for (int f = b; f < e; ++f) {
+          const Vec3* pp = &pivotPts_[std::size_t(f) * pivotWidth()];
+          for (std::size_t v = 0; v < sole.size(); ++v) run.target.row(int(v)) += pp[off + v].transpose();
+        }
+        run.target /= float(e - b);
+        footRuns_[k].push_back(std::move(run));
+        b = e;
+      }
+    }
   }
 
   /// Points per frame that findPivots reads: both ankles, then each sole's vertices.
@@ -312,6 +342,7 @@ class Engine {
       footS += a / sole.size();
     };
     std::size_t run = 0;  // the pivot run holding frame f
+    std::size_t footRun[2] = {0, 0};  // contact mode: each foot's next run
     int nChunks, chunk;  // 1831 frames at chunkFrames 96: 19 chunks of ≤ 97; 184: one
     chunking(nChunks, chunk);
     double anchorS = 0;
@@ -430,6 +461,12 @@ class Engine {
 
         // ---- foot (pivot runs): frame f's pull, at a run's last frame the pull to the next run's
         // target, and at its middle frame the swing ankle's lift
+        if (!pb_.footContacts.empty() && own)
+          for (int k = 0; k < 2; ++k) {
+            const std::vector<Run>& rs = footRuns_[k];
+            while (footRun[k] < rs.size() && f >= rs[footRun[k]].end) ++footRun[k];
+            if (footRun[k] < rs.size() && f >= rs[footRun[k]].begin) pull(f, k, rs[footRun[k]].target);
+          }
         if (!runs_.empty() && own) {
           while (run + 1 < runs_.size() && f >= runs_[run].end) ++run;
           const Run& r = runs_[run];
@@ -482,6 +519,7 @@ class Engine {
       e.smooth = sum / (F_ - 1);
     }
     if (!runs_.empty()) e.foot = footS / F_ + opt_.footLift * lift / runs_.size();
+    if (!pb_.footContacts.empty()) e.foot = footS / F_;
 
     if (!opt_.hardAnchors && !pb_.anchors.empty() && !sample_.empty())
       e.anchor = anchorS / (pb_.anchors.size() * sample_.size());
@@ -549,6 +587,9 @@ class Engine {
       if (a < 0 || a >= int(pb_.frames.size()))
         throw Error("optimizeMotion: anchor frame " + std::to_string(a) + " out of range (" +
                     std::to_string(pb_.frames.size()) + " frames)");
+    if (!pb_.footContacts.empty() && pb_.footContacts.size() != pb_.frames.size())
+      throw Error("optimizeMotion: footContacts has " + std::to_string(pb_.footContacts.size()) + " frames, the motion " +
+                  std::to_string(pb_.frames.size()));
     if (!pb_.contactParts.empty() && pb_.contactParts.size() != pb_.frames.size())
       throw Error("optimizeMotion: contactParts has " + std::to_string(pb_.contactParts.size()) +
                   " entries for " + std::to_string(pb_.frames.size()) + " frames");
@@ -619,6 +660,7 @@ class Engine {
   std::vector<Run> runs_;
   std::vector<Vec3> pivotPts_;  // per frame: both ankles and the soles' vertices (gatherPivotPoints)
   std::vector<int> pivot_;
+  std::vector<Run> footRuns_[2];  // contact mode
   bool labelsFixed_ = false;  // findPivots has labelled the frames
   bool handGradient_ = false;
   std::vector<Vec3> nearest_;  // per frame × body point: nearest contact sample of the last query

@@ -24,7 +24,9 @@
 //            to their mean over the run (mean taken at the stage start, then fixed); at a switch the
 //            next pivot foot is pulled to its next run's mean; plus footLift × (swing ankle height at
 //            the run's middle frame − the run's lowest ankle height)². Sum over frames / F, the
-//            lift part averaged over runs.
+//            lift part averaged over runs. With MotionProblem::footContacts given instead, each
+//            foot labelled in contact is pulled to its own run's mean (both when both are), no
+//            lift part (synthesis keeps the pivot runs: they measured better, docs/decisions.md).
 //   E_prior  mean over frames of mean_k p_k².
 //   E_input  mean over frames of mean c(x − x_input) over the 65 variables, c(d) = √(d² + δ²) − δ,
 //            δ = 1e-3 (the reference's 0.1·L1 reconstruction term, smoothed at 0; keeps
@@ -170,6 +172,11 @@ struct MotionProblem {
   std::vector<MotionFrame> frames;                  ///< initial variables (≥ 1 frame)
   std::vector<int> anchors;                         ///< frame indices kept at their input values
   std::vector<std::uint32_t> contactParts;          ///< per frame ContactPart bits; empty = feet everywhere
+  /// Per frame, which feet are on the floor (bit 0 left, bit 1 right; e.g. foot_contact.h labels
+  /// of the input). Given: E_foot holds each foot in contact — both when both are — at its run's
+  /// target (mean sole position over the run, re-averaged at each stage start), with no pivot test
+  /// and no lift part; the foot-lock stage lifts swings. Empty: the pivot runs below.
+  std::vector<std::uint8_t> footContacts;
 };
 
 /// Runs the stages. `progress` (optional) sees every iteration's energies as they are computed.
