@@ -13,15 +13,13 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <thread>
 
 #include "cli.h"
-#include "longmotion/eval_synthesis.h"
+#include "longmotion/eval_cases.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/metrics.h"
 #include "longmotion/nn/safetensors.h"
-#include "longmotion/room_generator.h"
 #include "longmotion/training.h"
 
 namespace lm::cli {
@@ -183,104 +181,6 @@ struct Stat {
   double sd() const { return n > 1 ? std::sqrt(std::max(0.0, (sq - sum * sum / n) / (n - 1))) : (n ? 0.0 : std::nan("")); }
 };
 
-// ------------------------------------------------------------------ long-term cases
-
-struct EvalScene {
-  std::string name, group;  // group: "rooms" (the GLB rooms) or "generated"
-  PreparedScene ps;
-};
-
-struct Case {
-  int scene = 0, segments = 1;
-  EndAction action = EndAction::Walk;
-  Eigen::Vector2f start, end;
-  std::uint64_t seed = 1;
-  std::string label;
-};
-
-const char* kindOf(const Case& c) { return c.action == EndAction::Sit ? "sit" : "walk"; }
-
-// Points on the largest walkable component, drawn reproducibly.
-bool randomWalkable(const WalkableMap& m, std::mt19937_64& rng, Eigen::Vector2f& p) {
-  for (int tries = 0; tries < 2000; ++tries) {
-    const int i = int(rng() % std::uint64_t(m.nx())), k = int(rng() % std::uint64_t(m.nz()));
-    if (m.walkable(i, k) && m.component(i, k) == 0) {
-      p = Eigen::Vector2f(m.x0() + (i + 0.5f) * m.cell(), m.z0() + (k + 0.5f) * m.cell());
-      return true;
-    }
-  }
-  return false;
-}
-
-// Number of segments the synthesizer will use for a walk between a and b (0 when unplannable).
-int walkSegments(const WalkableMap& m, const Eigen::Vector2f& a, const Eigen::Vector2f& b, float* length = nullptr) {
-  try {
-    const PlannedPath p = planPath(m, a, b);
-    if (length) *length = p.length;
-    return int(placeSubgoals(p).size());
-  } catch (const Error&) {
-    return 0;
-  }
-}
-
-std::vector<Case> makeCases(const std::vector<EvalScene>& scenes, int walkPerLength, std::uint64_t baseSeed) {
-  std::vector<Case> cases;
-  // path length ranges giving exactly S pieces of 1.0–1.6 m (planner.h)
-  const float lo[4] = {0, 1.1f, 2.2f, 3.3f}, hi[4] = {0, 1.6f, 3.2f, 4.8f};
-  for (size_t si = 0; si < scenes.size(); ++si) {
-    const WalkableMap& m = scenes[si].ps.walk;
-    for (int S = 1; S <= 3; ++S) {
-      std::mt19937_64 rng(baseSeed * 1000003ull + si * 101ull + std::uint64_t(S));
-      int got = 0;
-      for (int tries = 0; tries < 600 && got < walkPerLength; ++tries) {
-        Eigen::Vector2f a, b;
-        if (!randomWalkable(m, rng, a) || !randomWalkable(m, rng, b)) break;
-        const float d = (b - a).norm();
-        if (d < lo[S] * 0.6f || d > hi[S]) continue;
-        float len = 0;
-        if (walkSegments(m, a, b, &len) != S || len < lo[S] || len > hi[S]) continue;
-        Case c;
-        c.scene = int(si), c.segments = S, c.start = a, c.end = b;
-        c.seed = baseSeed + cases.size();
-        c.label = scenes[si].name + " walk " + std::to_string(2 * S) + " s #" + std::to_string(got + 1);
-        cases.push_back(c);
-        ++got;
-      }
-    }
-    // sit: walk to the approach point of a seat (S − 1 segments) + the sit-down segment
-    const Scene& sc = scenes[si].ps.scene;
-    std::vector<std::pair<const Affordance*, SitTarget>> seats;
-    for (const SceneObject& o : sc.objects)
-      for (const Affordance& a : o.affordances) {
-        if (a.kind != Affordance::Kind::Seat) continue;
-        try {
-          const SitTarget t = sitTarget(a, m);
-          // synthesize picks the nearest seat to `end`: use the seat centre
-          if (nearestSeat(sc, Eigen::Vector2f(a.center.x(), a.center.z())) == &a) seats.push_back({&a, t});
-        } catch (const Error&) {
-        }
-      }
-    for (int S = 2; S <= 3 && !seats.empty(); ++S) {
-      std::mt19937_64 rng(baseSeed * 7777ull + si * 131ull + std::uint64_t(S));
-      const auto& [seat, t] = seats[size_t(S - 2) % seats.size()];
-      for (int tries = 0; tries < 600; ++tries) {
-        Eigen::Vector2f a;
-        if (!randomWalkable(m, rng, a)) break;
-        float len = 0;
-        if (walkSegments(m, a, t.approach, &len) != S - 1 || len < lo[S - 1]) continue;
-        Case c;
-        c.scene = int(si), c.segments = S, c.action = EndAction::Sit, c.start = a;
-        c.end = Eigen::Vector2f(seat->center.x(), seat->center.z());
-        c.seed = baseSeed + cases.size();
-        c.label = scenes[si].name + " sit " + std::to_string(2 * S) + " s";
-        cases.push_back(c);
-        break;
-      }
-    }
-  }
-  return cases;
-}
-
 // ------------------------------------------------------------------ scores of one run
 
 struct RunScores {
@@ -321,12 +221,6 @@ RunScores scoreRun(const BodyModel& body, const PreparedScene& ps, const Synthes
   s.ok = true;
   return s;
 }
-
-struct LongMethod {
-  std::string name, key;
-  bool scene = true;
-  SegmentMethod seg;
-};
 
 }  // namespace
 
@@ -376,25 +270,11 @@ int evalAll(const std::vector<std::string>& argv) {
     if (v != 2 && v != 4 && v != 6) throw Error("--lengths: expected seconds among 2, 4, 6, got " + fmt(v, 1));
     lengths.push_back(int(v) / 2);
   }
-  std::vector<std::string> methodKeys;
-  if (a.has("methods")) {
-    std::string m = a.get("methods") + ",";
-    for (size_t p = 0, q; (q = m.find(',', p)) != std::string::npos; p = q + 1)
-      if (q > p) methodKeys.push_back(m.substr(p, q - p));
-    const std::vector<std::string> known = {"linear", "route_cvae", "hsnms", "basenet", "ours_noscene", "ours_tonly", "paper", "ours"};
-    for (auto& k : methodKeys)
-      if (std::find(known.begin(), known.end(), k) == known.end())
-        throw Error("--methods: unknown method '" + k + "' (linear, route_cvae, hsnms, basenet, ours_noscene, ours_tonly, paper, ours)");
-    if (methodKeys.empty()) throw Error("--methods: empty list");
-  }
+  const std::vector<std::string> methodKeys = a.has("methods") ? parseEvalMethodKeys(a.get("methods")) : std::vector<std::string>{};
   if (limit > 0) walkCases = std::min(walkCases, limit), apdCases = std::min(apdCases, limit);
   if (!fs::exists(data)) throw Error("eval: --data " + data + ": no such file (build it with `longmotion dataset build`)");
   if (scenesDir == "none" && rooms == 0) throw Error("eval: no scenes (give --scenes DIR or --rooms N > 0)");
   if (scenesDir != "none" && !fs::is_directory(scenesDir)) throw Error("eval: --scenes " + scenesDir + ": not a directory");
-  if (!fs::is_directory(models)) throw Error("eval: --models " + models + ": not a directory");
-  for (const char* f : {"pose_prior", "route_ours", "pose_ours", "cvae_ours"})
-    if (!fs::exists(models + "/" + f + ".safetensors"))
-      throw Error("eval: " + models + "/" + f + ".safetensors is missing (the evaluation needs the ours weights)");
   auto log = [&](const char* f, auto... x) {
     std::fprintf(stderr, "eval [%6.1f s] ", since(T0));
     std::fprintf(stderr, f, x...);
@@ -403,26 +283,17 @@ int evalAll(const std::vector<std::string>& argv) {
 
   // ---------------------------------------------------------------- models, data
   const BodyModel body = buildMannequin();
-  const SynthesisModels sm = SynthesisModels::load(models, NetVariant::Ours);
+  const EvalModels em = EvalModels::load(models);
+  const SynthesisModels& sm = em.sm;
   const PosePrior& prior = *sm.prior;
-  auto routePaper = loadNetIfExists<RouteNet>(models + "/route_paper.safetensors", "route");
-  auto posePaper = loadNetIfExists<PoseNet>(models + "/pose_paper.safetensors", "pose");
-  auto baseOurs = loadNetIfExists<BaseNet>(models + "/base_ours.safetensors", "base");
-  auto basePaper = loadNetIfExists<BaseNet>(models + "/base_paper.safetensors", "base");
-  auto routeNoSceneFile = loadNetIfExists<RouteNet>(models + "/route_ours_noscene.safetensors", "route");
-  auto poseNoSceneFile = loadNetIfExists<PoseNet>(models + "/pose_ours_noscene.safetensors", "pose");
-  const RouteNet* routeNoScene = routeNoSceneFile.get();
-  const PoseNet* poseNoScene = poseNoSceneFile.get();
-  for (size_t k = 0; (!routeNoScene || !poseNoScene) && k < sm.routes.size(); ++k)
-    if (!sm.routes[k]->config().useScene)  // the committed ours holds its no-scene members (models/README.md)
-      routeNoScene = sm.routes[k].get(), poseNoScene = sm.poses[k].get();
-  auto routeTOnly = loadNetIfExists<RouteNet>(models + "/route_ours_tonly.safetensors", "route");
-  std::vector<std::string> missing;
-  if (!routePaper || !posePaper) missing.push_back("route_paper/pose_paper");
-  if (!baseOurs) missing.push_back("base_ours");
-  if (!basePaper) missing.push_back("base_paper");
-  if (!routeNoScene || !poseNoScene) missing.push_back("route_ours_noscene/pose_ours_noscene");
-  if (!routeTOnly) missing.push_back("route_ours_tonly");
+  const RouteNet* routePaper = em.routePaper.get();
+  const PoseNet* posePaper = em.posePaper.get();
+  const BaseNet* baseOurs = em.baseOurs.get();
+  const BaseNet* basePaper = em.basePaper.get();
+  const RouteNet* routeNoScene = em.routeNoScene;
+  const PoseNet* poseNoScene = em.poseNoScene;
+  const RouteNet* routeTOnly = em.routeTOnly.get();
+  const std::vector<std::string>& missing = em.missing;
   const TrainingData d = loadTrainingData(data);
   for (auto& m : missing) log("weights %s not in %s: its rows are left out", m.c_str(), models.c_str());
   const MotionBank bank = MotionBank::fromTrainingData(d, Split::Train);
@@ -515,64 +386,13 @@ int evalAll(const std::vector<std::string>& argv) {
   }
 
   // ---------------------------------------------------------------- scenes and cases
-  std::vector<EvalScene> scenes;
-  if (scenesDir != "none") {
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(scenesDir))
-      if (e.is_regular_file() && (e.path().extension() == ".glb" || e.path().extension() == ".GLB")) files.push_back(e.path());
-    std::sort(files.begin(), files.end());
-    if (files.empty()) throw Error("eval: --scenes " + scenesDir + ": no .glb rooms in it");
-    for (const fs::path& f : files) {
-      const auto t0 = Clock::now();
-      EvalScene s;
-      s.name = f.stem().string();
-      s.group = "rooms";
-      s.ps = prepareScene(loadScene(f.string()));
-      log("scene %s prepared (%.1f s)", s.name.c_str(), since(t0));
-      scenes.push_back(std::move(s));
-    }
-  }
-  for (int r = 0; r < rooms; ++r) {
-    const auto t0 = Clock::now();
-    RoomOptions ro;
-    ro.seed = std::uint64_t(roomSeed + r);
-    EvalScene s;
-    s.name = "room " + std::to_string(roomSeed + r);
-    s.group = "generated";
-    s.ps = prepareScene(generateRoom(ro).scene);
-    log("scene %s prepared (%.1f s)", s.name.c_str(), since(t0));
-    scenes.push_back(std::move(s));
-  }
-  std::vector<Case> all = makeCases(scenes, walkCases, 1);
-  // --limit: the first N of each kind (length × action)
-  std::vector<Case> cases;
-  all.erase(std::remove_if(all.begin(), all.end(),
-                           [&](const Case& c) { return std::find(lengths.begin(), lengths.end(), c.segments) == lengths.end(); }),
-            all.end());
-  {
-    std::map<std::string, int> seen;
-    for (const Case& c : all)
-      if (limit == 0 || seen[std::string(kindOf(c)) + std::to_string(c.segments)]++ < limit) cases.push_back(c);
-  }
+  const std::vector<EvalScene> scenes =
+      loadEvalScenes(scenesDir, rooms, roomSeed, [&](const std::string& name, double sec) { log("scene %s prepared (%.1f s)", name.c_str(), sec); });
+  const std::vector<EvalCase> cases = selectEvalCases(makeEvalCases(scenes, walkCases, 1), lengths, limit);
   if (cases.empty()) throw Error("eval: no start/end pairs could be planned in the scenes");
   log("%zu long-term cases in %zu scenes", cases.size(), scenes.size());
 
-  std::vector<LongMethod> lms;
-  lms.push_back({"linear interpolation", "linear", false, segmentsLinear()});
-  lms.push_back({"Route+CVAE", "route_cvae", true, segmentsRouteCvae(*sm.routes[0], *sm.cvae, 99)});
-  lms.push_back({"HSNMS-like retrieval", "hsnms", false, segmentsRetrieval(bank)});
-  if (baseOurs) lms.push_back({"BaseNet", "basenet", true, segmentsBase(*baseOurs, "BaseNet")});
-  if (routeNoScene && poseNoScene)
-    lms.push_back({"Ours, no scene", "ours_noscene", false, segmentsRoutePose(*routeNoScene, *poseNoScene, "Ours, no scene")});
-  if (routeTOnly) lms.push_back({"Ours, RouteNet(t) only", "ours_tonly", true, segmentsRoutePose(*routeTOnly, *sm.poses[0], "t only")});
-  if (routePaper && posePaper)
-    lms.push_back({"paper variant nets", "paper", true, segmentsRoutePose(*routePaper, *posePaper, "paper variant")});
-  lms.push_back({"Ours", "ours", true, segmentsRoutePose(sm.routeMembers(), sm.poseMembers(), "Ours")});
-  if (!methodKeys.empty())
-    lms.erase(std::remove_if(lms.begin(), lms.end(),
-                             [&](const LongMethod& m) { return std::find(methodKeys.begin(), methodKeys.end(), m.key) == methodKeys.end(); }),
-              lms.end());
-  if (lms.empty()) throw Error("--methods: none of the listed methods has its weights in " + models);
+  const std::vector<EvalMethod> lms = evalMethods(em, bank, methodKeys);
   const int nOpt = withOpt ? 2 : 1;
 
   // jobs: long-term runs, then the diversity runs
@@ -631,7 +451,7 @@ int evalAll(const std::vector<std::string>& argv) {
       const int ji = next++;
       if (ji >= int(jobs.size())) return;
       Job& j = jobs[size_t(ji)];
-      const Case& c = cases[size_t(j.c)];
+      const EvalCase& c = cases[size_t(j.c)];
       const EvalScene& sc = scenes[size_t(c.scene)];
       SynthesisRequest rq;
       rq.start = c.start, rq.end = c.end, rq.action = c.action, rq.seed = j.seed;
@@ -680,19 +500,19 @@ int evalAll(const std::vector<std::string>& argv) {
                         "penetration_mean,penetration_max,foot_skate_mps,jerk,goal_m,sit,neighbour_v2v_cm,frames,run_s,error\n";
   for (const Job& j : jobs) {
     if (j.apd >= 0) continue;
-    const Case& c = cases[size_t(j.c)];
+    const EvalCase& c = cases[size_t(j.c)];
     const std::string grp = scenes[size_t(c.scene)].group;
     for (const std::string& g : {std::string("all"), grp, std::to_string(2 * c.segments) + "s"}) agg[{j.m, j.opt, g}].add(j.r);
     char b[1024];
     std::snprintf(b, sizeof b, "%d,%s,%s,%s,%d,%.3f,%.3f,%.3f,%.3f,%llu,%s,%d,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%d,%.4f,%d,%.2f,\"%s\"\n",
-                  j.c, scenes[size_t(c.scene)].name.c_str(), grp.c_str(), kindOf(c), 2 * c.segments, c.start.x(), c.start.y(),
+                  j.c, scenes[size_t(c.scene)].name.c_str(), grp.c_str(), evalCaseKind(c), 2 * c.segments, c.start.x(), c.start.y(),
                   c.end.x(), c.end.y(), (unsigned long long)j.seed, lms[size_t(j.m)].key.c_str(), j.opt, j.r.ok ? 1 : 0,
                   j.r.nonCollision, j.r.contact, j.r.penMean, j.r.penMax, j.r.skate, j.r.jerk, j.r.goal, j.r.sit, j.r.v2v, j.r.frames,
                   j.r.seconds, j.r.error.c_str());
     runsCsv += b;
   }
   auto label = [&](int m, int o) { return lms[size_t(m)].name + (o ? " w/ opt" : " w/o opt"); };
-  const int nRooms = int(std::count_if(cases.begin(), cases.end(), [&](const Case& c) { return scenes[size_t(c.scene)].group == "rooms"; }));
+  const int nRooms = int(std::count_if(cases.begin(), cases.end(), [&](const EvalCase& c) { return scenes[size_t(c.scene)].group == "rooms"; }));
   const int nGen = int(cases.size()) - nRooms;
 
   Table t2{"table2", "Table 2 — in-scene scores of the long-term runs (%)",
@@ -892,7 +712,7 @@ int evalAll(const std::vector<std::string>& argv) {
   for (auto& s : scenes) J["scenes"].push_back({{"name", s.name}, {"group", s.group}});
   J["cases"] = json::array();
   for (auto& c : cases)
-    J["cases"].push_back({{"label", c.label}, {"scene", scenes[size_t(c.scene)].name}, {"action", kindOf(c)}, {"seconds", 2 * c.segments},
+    J["cases"].push_back({{"label", c.label}, {"scene", scenes[size_t(c.scene)].name}, {"action", evalCaseKind(c)}, {"seconds", 2 * c.segments},
                           {"start", {c.start.x(), c.start.y()}}, {"end", {c.end.x(), c.end.y()}}, {"seed", c.seed}});
   J["tables"] = json::array();
   for (auto& t : tables) J["tables"].push_back(t.toJson());
