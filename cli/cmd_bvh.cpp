@@ -5,8 +5,10 @@
 
 #include "cli.h"
 #include "longmotion/bvh.h"
+#include "longmotion/gait_metrics.h"
 #include "longmotion/gltf_export.h"
 #include "longmotion/mannequin.h"
+#include "longmotion/metrics.h"
 #include "longmotion/retarget.h"
 
 namespace lm::cli {
@@ -19,7 +21,8 @@ int inspectBvh(const std::vector<std::string>& argv) {
         "  skeletons), retargets it onto the default body at 30 fps with beta fitted to the subject's\n"
         "  bone lengths, and reports frames, fps, seconds, bone_direction_cos_p05 (5th percentile of\n"
         "  the cosine between our bones and the source's), foot_floor_err_m (median lowest-foot height\n"
-        "  over stance frames) and beta. --mirror writes the left-right mirror image.\n");
+        "  over stance frames), beta and realism (the realism ruler, docs/metrics.md). --mirror writes the\n"
+        "  left-right mirror image.\n");
     return argv.empty() ? 2 : 0;
   }
   Args a(argv, {"json", "mirror", "no-beta"}, {"out"}, "inspect bvh");
@@ -49,6 +52,9 @@ int inspectBvh(const std::vector<std::string>& argv) {
   j["bone_length_rms_m"] = rep.boneLengthRmsM;
   j["leg_scale"] = rep.legScale;
   j["beta"] = std::vector<float>(m.beta.data(), m.beta.data() + kBetas);
+  BodyWorkspace ws = makeWorkspace(model);  // the realism ruler on the retargeted clip (its feet stand on y = 0)
+  const GaitMetrics g = gaitMetrics(poseMotion(model, m, false).joints, m.fps, 0.f, footRest(model, m.beta, ws));
+  j["realism"] = nlohmann::json::parse(gaitMetricsJson(g));
   if (a.has("out")) {
     GlbContent c;
     c.bodies.push_back(makeGlbBody(model, m.beta, m.frames, m.fps, "retargeted"));
@@ -62,6 +68,9 @@ int inspectBvh(const std::vector<std::string>& argv) {
                 conventionName(rep.convention), rep.sourceFrames, rep.sourceFps, m.numFrames(), m.fps, m.seconds());
     std::printf("  bone direction cos p05 %.4f (min %.4f), foot floor error %.3f m, bone length rms %.3f m\n",
                 rep.boneDirectionCosP05, rep.boneDirectionCosMin, rep.footFloorErrM, rep.boneLengthRmsM);
+    std::printf("  realism: toe skate %.3f m/s, contact %.2f, swing clearance %.3f m, step %.2f m, cadence %.1f /min, speed %.2f m/s, "
+                "knee range %.1f deg\n", g.footSkateToeMps, g.contactFraction, g.swingClearanceM, g.stepLengthM, g.cadenceSpm, g.speedMps,
+                g.kneeFlexionRangeDeg);
     if (a.has("out")) std::printf("  wrote %s\n", a.get("out").c_str());
   }
   return 0;

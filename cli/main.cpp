@@ -27,6 +27,7 @@ int trainPack(const std::vector<std::string>& args);
 // eval subjects
 int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
+int evalRealism(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
@@ -98,6 +99,7 @@ const std::vector<Entry>& evalTable() {
   static const std::vector<Entry> t = {
       {"recon", lm::cli::evalRecon, "reconstruction of held-out segments and sub-goal samples for every trained network"},
       {"all", lm::cli::evalAll, "the paper's tables: every baseline, long-term runs in held-out rooms, report (also: eval --options)"},
+      {"realism", lm::cli::evalRealism, "the realism ruler (gait metrics) on motion capture and on every method's long-term runs"},
   };
   return t;
 }

@@ -15,6 +15,9 @@ constexpr int kPelvis = 0;
 // a landing is a touchdown when the foot was seen off the floor this long before it (a clip that
 // starts a frame or two before the labels settle has no touchdown at its start)
 constexpr int kTouchdownSwingFrames = 3;
+// steps closer than this are one landing (a jump lands both feet a frame or two apart; walking
+// steps are ≥ 0.25 s apart even at 240 steps/min)
+constexpr double kMinStepSeconds = 0.2;
 constexpr int kHip[2] = {1, 2}, kKnee[2] = {4, 5}, kAnkle[2] = {7, 8}, kToe[2] = {10, 11};
 
 [[noreturn]] void fail(const std::string& reason) { throw Error("gait metrics: " + reason); }
@@ -101,6 +104,13 @@ GaitMetrics gaitMetrics(const std::vector<Points>& joints, float fps, float floo
   }
   std::sort(touchdowns.begin(), touchdowns.end(),
             [](const ContactRun& a, const ContactRun& b) { return a.begin != b.begin ? a.begin < b.begin : a.foot < b.foot; });
+  {  // a touchdown within kMinStepSeconds of the previous step is the same landing (both feet at once)
+    const int minFrames = std::max(1, int(std::lround(kMinStepSeconds * fps)));
+    std::vector<ContactRun> kept;
+    for (const ContactRun& r : touchdowns)
+      if (kept.empty() || r.begin - kept.back().begin >= minFrames) kept.push_back(r);
+    touchdowns.swap(kept);
+  }
   g.steps = int(touchdowns.size());
   std::vector<double> stepLengths;
   for (size_t s = 0; s + 1 < touchdowns.size(); ++s) {

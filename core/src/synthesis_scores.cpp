@@ -35,6 +35,7 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
     j["energy_before"] = e(res.before);
     j["energy_after"] = e(res.after);
   }
+  j["realism"] = nlohmann::json::parse(gaitMetricsJson(sc.realism));
   j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
                     {"optimize", r4(res.seconds.optimize)}, {"synthesize", r4(res.seconds.total)}};
   if (rq.optimize) {  // where the optimizer's time went (MotionOptimizerProfile)
@@ -60,6 +61,8 @@ SynthesisScores scoreSynthesis(const BodyModel& body, const PreparedScene& ps, c
   if (pm.joints.size() >= 4) s.jerk = meanJerk(pm.joints, res.motion.fps);
   const Eigen::Vector2f goal = res.sit ? res.sit->seated : rq.end;
   s.goalErrM = goalErrorM(pm.joints.back().row(0).transpose(), goal);
+  BodyWorkspace ws = makeWorkspace(body);
+  s.realism = gaitMetrics(pm.joints, res.motion.fps, floorY, footRest(body, res.motion.beta, ws));
   if (res.sit) {
     const SitCheck c = sitCheck(ps.sdf, pm.vertices.back(), body.contactParts.at("gluteus"), floorY);
     s.sitSuccess = c.success;

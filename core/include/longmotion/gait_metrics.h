@@ -29,7 +29,8 @@ struct GaitMetrics {
   double swingClearanceM = 0;     ///< median over swings of the peak toe height above floorY + rest.toe (NaN: no swing)
   int swings = 0;                 ///< swings: gaps between two contact runs of the same foot
   double stepLengthM = 0;         ///< median floor distance between the toe positions of consecutive touchdowns of alternating feet (NaN: none)
-  int steps = 0;                  ///< touchdowns: first frames of contact runs after ≥ 3 frames of that foot off the floor
+  int steps = 0;                  ///< touchdowns: first frames of contact runs after ≥ 3 frames of that foot off the floor,
+                                  ///< one per landing (a touchdown < 0.2 s after the previous one is not counted)
   double cadenceSpm = 0;          ///< 60 · (steps − 1) / time from the first to the last touchdown (NaN: < 2 steps)
   double speedMps = 0;            ///< mean pelvis floor-plane speed (path length / duration; 0 for one frame)
   double kneeFlexionRangeDeg = 0; ///< p95 − p5 of the knee flexion angle over walking frames, mean of both knees (NaN: < 2 walking frames)

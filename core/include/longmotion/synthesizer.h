@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "longmotion/gait_metrics.h"
 #include "longmotion/motion_optimizer.h"
 #include "longmotion/networks.h"
 #include "longmotion/planner.h"
@@ -154,6 +155,7 @@ struct SynthesisScores {
   double footSkateMps = 0, jerk = 0, goalErrM = 0;
   bool sitSuccess = false;  ///< only meaningful when the request sat
   double sitGluteusSdf = 0;
+  GaitMetrics realism;      ///< the realism ruler (gait_metrics.h) on the joints, floor = the scene's floor
 };
 /// Poses every frame and scores it against the prepared scene; the goal is the request's end
 /// (the seated point for sit).
@@ -167,7 +169,8 @@ namespace lm {
 /// The summary object of `longmotion synthesize --json` and the JS API's `metrics` (same keys,
 /// values rounded to 4 decimals): scene, action, frames, seconds, segments, route_length_m, the
 /// scores, sit_success / sit_gluteus_sdf_m (sit), energy_before / energy_after (optimized) and
-/// timings_s (plan, subgoals, segments, optimize, synthesize). Callers add their own keys.
+/// timings_s (plan, subgoals, segments, optimize, synthesize), realism (gaitMetricsJson: the ruler's
+/// snake_case keys, undefined metrics null). Callers add their own keys.
 std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRequest& request,
                                  const SynthesisResult& result, const SynthesisScores& scores);
 
