@@ -10,6 +10,7 @@
 #include <chrono>
 #include <fstream>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
@@ -124,6 +125,62 @@ BOOST_AUTO_TEST_CASE(bad_inputs_give_one_error_line) {
   }
 }
 
+// eval realism: the captured rows (every test-split category, the train walks) and 3 methods'
+// single 2-second walk w/o and w/ opt, in the markdown, CSV and JSON outputs.
+BOOST_AUTO_TEST_CASE(realism_limit_1_end_to_end) {
+  const std::string out = std::string(LM_BINARY_DIR) + "/eval_cli_realism";
+  fs::remove_all(out);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = runEval("eval realism --data '" + tinyDataset() + "' --mocap '" + dataDir() + "' --rooms 1 --out '" + out + "' --models '" +
+                             modelsDir() + "' --limit 1 --lengths 2 --methods linear,hsnms,ours --json",
+                         "eval_cli_realism");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  BOOST_TEST_MESSAGE("eval realism --limit 1: " << s << " s");
+  BOOST_TEST_INFO(r.err);
+  BOOST_REQUIRE(r.code == 0);
+  if (!std::getenv("LM_SANITIZER")) BOOST_TEST(s < 30.0);
+  BOOST_TEST(r.err.find("mocap test daz_friendly/07_01.bvh") != std::string::npos);  // one progress line per clip and run
+  BOOST_TEST(r.err.find("[6/6]") != std::string::npos);
+  const auto j = nlohmann::json::parse(r.out);
+  BOOST_TEST(j["reference"].get<std::string>() == "mocap_test_walk");
+  std::map<std::string, nlohmann::json> rows;
+  for (const auto& row : j["rows"]) rows[row["key"].get<std::string>()] = row;
+  for (const char* k : {"mocap_test_walk", "mocap_test_jump", "mocap_test_sit", "mocap_train_walk", "linear_noopt_walk", "hsnms_opt_walk",
+                        "ours_noopt_walk", "ours_opt_walk"})
+    BOOST_TEST(rows.count(k) == 1u, k);
+  const auto& ref = rows["mocap_test_walk"];
+  BOOST_TEST(ref["motions"].get<int>() >= 12);  // every test walk gives a 2 s piece
+  BOOST_TEST(ref["metrics"]["cadence_spm"].get<double>() > 90.0);
+  BOOST_TEST(ref["metrics"]["cadence_spm"].get<double>() < 130.0);
+  BOOST_TEST(ref["vs_reference"]["foot_skate_toe_ratio"].get<double>() == 1.0);
+  const auto& ours = rows["ours_opt_walk"];
+  BOOST_TEST(ours["motions"].get<int>() == 1);
+  BOOST_TEST(ours["failed"].get<int>() == 0);
+  for (const char* k : {"foot_skate_toe_mps", "contact_fraction", "swing_clearance_m", "step_length_m", "cadence_spm", "speed_mps",
+                        "knee_flexion_range_deg", "pelvis_height_range_m", "jerk_mps3"})
+    BOOST_TEST(ours["metrics"].contains(k), k);
+  BOOST_TEST(ours["metrics"]["speed_mps"].get<double>() > 0.2);
+  const std::string md = clirun::slurp(out + "/realism.md");
+  BOOST_TEST(md.find("| motion capture, walks (test) |") != std::string::npos);
+  BOOST_TEST(md.find("skate × mocap") != std::string::npos);
+  BOOST_TEST(md.find("Ours w/ opt, walk cases") != std::string::npos);
+  BOOST_TEST(lines(clirun::slurp(out + "/realism.csv")) == 1 + int(j["rows"].size()));
+  BOOST_TEST(fs::file_size(out + "/realism.json") > 100u);
+
+  // bad input: one error line
+  for (const auto& [args, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"eval realism --lengths 3", "--lengths: expected seconds among 2, 4, 6"},
+           {"eval realism --methods ours,magic", "unknown method 'magic'"},
+           {"eval realism --data /nonexistent/ds.safetensors", "--data /nonexistent/ds.safetensors: no such file"},
+           {"eval realism --no-synthesis --mocap /nonexistent", "/nonexistent/mocap/cmu/manifest.tsv: cannot open"}}) {
+    const auto b = runEval(args + " --out '" + out + "_bad'", "eval_cli_realism_bad");
+    BOOST_TEST_INFO(args + "\n" + b.err);
+    BOOST_TEST(b.code == 2);
+    BOOST_TEST(lines(b.err) == 1);
+    BOOST_TEST(b.err.find(expect) != std::string::npos);
+  }
+}
+
 BOOST_AUTO_TEST_CASE(subjects_and_help) {
   const auto h = runEval("eval all --help", "eval_cli_help");
   BOOST_TEST(h.code == 0);
@@ -132,4 +189,8 @@ BOOST_AUTO_TEST_CASE(subjects_and_help) {
   BOOST_TEST(l.code == 0);
   BOOST_TEST(l.out.find("recon") != std::string::npos);
   BOOST_TEST(l.out.find("all") != std::string::npos);
+  BOOST_TEST(l.out.find("realism") != std::string::npos);
+  const auto rh = runEval("eval realism --help", "eval_cli_realism_help");
+  BOOST_TEST(rh.code == 0);
+  BOOST_TEST(rh.out.find("--no-synthesis") != std::string::npos);
 }

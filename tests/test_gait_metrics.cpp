@@ -132,6 +132,24 @@ BOOST_AUTO_TEST_CASE(sliding_feet_score_worse_skating) {
   BOOST_TEST(s.footSkateToeMps > g.footSkateToeMps + 0.1);
 }
 
+BOOST_AUTO_TEST_CASE(two_foot_landings_are_one_step) {
+  // both feet leave the floor together and land one frame apart, twice (jumps in place)
+  std::vector<Points> m;
+  for (int f = 0; f < 60; ++f) {
+    const float z[2] = {0.f, 0.f};
+    auto up = [&](int delay) {
+      const int i = f - 10 - delay, j = f - 35 - delay;
+      return (i >= 0 && i < 10) || (j >= 0 && j < 10) ? 0.2f : 0.f;
+    };
+    const float lift[2] = {up(0), up(1)};
+    m.push_back(frameAt(Vec3(0, 0.9f, 0), z, lift));
+  }
+  const GaitMetrics g = gaitMetrics(m, kFps, 0.f, kRest);
+  BOOST_TEST(g.steps == 2);  // touchdowns at 20 / 21 and 45 / 46
+  BOOST_TEST(g.cadenceSpm == 60.0 * 30 / 25, boost::test_tools::tolerance(1e-6));
+  BOOST_TEST(g.swings == 4);
+}
+
 BOOST_AUTO_TEST_CASE(knee_flexion) {
   BOOST_TEST(kneeFlexionDeg(Vec3(0, 1, 0), Vec3(0, 0.5f, 0), Vec3(0, 0, 0)) == 0.0, boost::test_tools::tolerance(1e-9));
   BOOST_TEST(kneeFlexionDeg(Vec3(0, 1, 0), Vec3(0, 0.5f, 0), Vec3(0, 0.5f, 0.4f)) == 90.0, boost::test_tools::tolerance(1e-4));
