@@ -1,4 +1,5 @@
-// The realism ruler (gait_metrics.h): known answers on constructed motions, and a captured walk.
+// The realism ruler (gait_metrics.h): known answers on constructed motions, a captured walk, and
+// the eval realism table (eval_realism.h).
 #define BOOST_TEST_MODULE gait_metrics
 #include <boost/test/unit_test.hpp>
 
@@ -6,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "longmotion/bvh.h"
+#include "longmotion/eval_realism.h"
 #include "longmotion/gait_metrics.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/metrics.h"
@@ -244,4 +246,35 @@ BOOST_AUTO_TEST_CASE(captured_walk_07_01) {
   BOOST_TEST(g.pelvisHeightRangeM > 0.02);
   BOOST_TEST(g.pelvisHeightRangeM < 0.06);
   BOOST_TEST(g.footSkateToeMps < 0.2);
+}
+
+// The eval realism table: ratios against the captured test walks, undefined cells, extra columns.
+BOOST_AUTO_TEST_CASE(realism_table_ratios_and_extra_columns) {
+  RealismRow ref, other;
+  ref.key = "mocap_test_walk", ref.name = "motion capture, walks (test)", ref.source = "mocap";
+  ref.gait.add(gaitMetrics(stepping(109), kFps, 0.f, kRest));
+  other.key = "ours_opt_walk", other.name = "Ours w/ opt, walk cases", other.source = "synthesis";
+  other.gait.add(gaitMetrics(stepping(109, 0.2f), kFps, 0.f, kRest));
+  other.gait.add(gaitMetrics(standing(40), kFps, 0.f, kRest));
+  other.extra["realism_fid"] = 12.5;
+  const RealismTable t = makeRealismTable({ref, other});
+  BOOST_TEST(t.reference == 0);
+  const RealismRatios q = realismRatios(t, t.rows[1]);
+  BOOST_TEST(q.skate == other.gait.mean("foot_skate_toe_mps") / ref.gait.mean("foot_skate_toe_mps"), boost::test_tools::tolerance(1e-9));
+  BOOST_TEST(q.contactPts == 100 * (other.gait.mean("contact_fraction") - ref.gait.mean("contact_fraction")), boost::test_tools::tolerance(1e-9));
+  BOOST_TEST(q.clearance == 1.0, boost::test_tools::tolerance(1e-3));  // the standing motion has no swing: left out
+  BOOST_TEST(realismRatios(t, t.rows[0]).skate == 1.0);
+  const std::string md = t.markdown();
+  BOOST_TEST(md.find("realism_fid") != std::string::npos);
+  BOOST_TEST(md.find("12.500") != std::string::npos);
+  BOOST_TEST(md.find("| Ours w/ opt, walk cases | 2 |") != std::string::npos);
+  const std::string csv = t.csv();
+  BOOST_TEST(csv.substr(0, csv.find('\n')).find(",realism_fid") != std::string::npos);
+  const auto j = nlohmann::json::parse(t.json());
+  BOOST_TEST(j["reference"].get<std::string>() == "mocap_test_walk");
+  BOOST_TEST(j["rows"][1]["defined"]["cadence_spm"].get<int>() == 1);
+  BOOST_TEST(j["rows"][0]["extra"].empty());
+  BOOST_TEST(j["rows"][1]["extra"]["realism_fid"].get<double>() == 12.5);
+  // without a reference row every ratio is undefined
+  BOOST_TEST(std::isnan(realismRatios(makeRealismTable({other}), other).skate));
 }
