@@ -24,9 +24,11 @@ int benchSynth(const std::vector<std::string>& args);
 int trainPosePrior(const std::vector<std::string>& args);
 int trainNets(const std::string& kind, const std::vector<std::string>& args);
 int trainPack(const std::vector<std::string>& args);
+int trainRealismEncoder(const std::vector<std::string>& args);
 // eval subjects
 int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
+int evalFid(const std::vector<std::string>& args);
 int evalRealism(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
@@ -48,7 +50,7 @@ struct Entry {
 const std::vector<Entry>& inspectTable() {
   static const std::vector<Entry> t = {
       {"body", lm::cli::inspectBody, "the body model: sizes, stature, closedness, contacts; --out GLB"},
-      {"bvh", lm::cli::inspectBvh, "a BVH clip retargeted onto the default body: fidelity metrics; --out GLB"},
+      {"bvh", lm::cli::inspectBvh, "a BVH clip retargeted onto the default body: fidelity metrics; --out GLB, --film PNG"},
       {"poses", lm::cli::inspectPoses, "the default body in rest and sample poses + a short animation; --out GLB"},
       {"scene", lm::cli::inspectScene, "a scene file or --room SEED: bounds, SDF, walkable area, seats, beds; --png, --out"},
   };
@@ -83,6 +85,7 @@ const std::vector<Entry>& trainTable() {
       {"cvae", [](const std::vector<std::string>& a) { return lm::cli::trainNets("cvae", a); }, "SubgoalCVAE: bodies at sub-goals from the scene around them"},
       {"basenet", [](const std::vector<std::string>& a) { return lm::cli::trainNets("base", a); }, "BaseNet: route and pose in one network"},
       {"all", [](const std::vector<std::string>& a) { return lm::cli::trainNets("all", a); }, "every learned stage, both variants, ablations; test evaluation"},
+      {"realism-encoder", lm::cli::trainRealismEncoder, "the realism encoder (2-s joint windows -> 64-d feature for eval fid)"},
       {"pack", lm::cli::trainPack, "pack network files of one kind and config into one ensemble file (Q8)"},
   };
   return t;
@@ -98,6 +101,7 @@ const std::vector<Entry>& datasetTable() {
 const std::vector<Entry>& evalTable() {
   static const std::vector<Entry> t = {
       {"recon", lm::cli::evalRecon, "reconstruction of held-out segments and sub-goal samples for every trained network"},
+      {"fid", lm::cli::evalFid, "realism FID reference numbers on captured motion: train vs test floor, halves, corrupted copies"},
       {"all", lm::cli::evalAll, "the paper's tables: every baseline, long-term runs in held-out rooms, report (also: eval --options)"},
       {"realism", lm::cli::evalRealism, "the realism ruler (gait metrics) on motion capture and on every method's long-term runs"},
   };
@@ -119,7 +123,7 @@ int eval(const std::vector<std::string>& a) {
 const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
       {"demo", lm::cli::demo, "the main job: a person walks across a generated room and sits on the sofa -> out/demo.glb"},
-      {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH"},
+      {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH, filmstrip PNG"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
