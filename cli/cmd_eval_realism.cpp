@@ -25,8 +25,9 @@ int evalRealism(const std::vector<std::string>& argv) {
         "  cadence, speed, knee flexion range, pelvis height range, jerk) on the motion capture of DIR/mocap/cmu\n"
         "  (default $LONGMOTION_DATA or ../shared/data): the test split per category and the train split's\n"
         "  walks, cut into pieces of the --lengths; and on the long-term runs of `longmotion eval` (same cases,\n"
-        "  scenes and methods; w/o and w/ the optimizer). Each row's skating and swing clearance as a ratio to\n"
-        "  the test walks and its contact fraction as a difference in points. Writes OUT/realism.md,\n"
+        "  scenes and methods; w/o the optimizer, with it but no foot lock, with both as synthesize does).\n"
+        "  Each row's skating and swing clearance as a ratio to the test walks and its contact fraction as\n"
+        "  a difference in points. Writes OUT/realism.md,\n"
         "  OUT/realism.csv, OUT/realism.json (default OUT out/eval_realism). --data: the dataset whose\n"
         "  training segments are the HSNMS-like memory bank (default out/dataset.safetensors; only read when\n"
         "  hsnms runs). --limit N: the first N cases of each kind and length (the captured rows always use\n"
@@ -84,8 +85,8 @@ int evalRealism(const std::vector<std::string>& argv) {
     const std::vector<EvalCase> cases = selectEvalCases(makeEvalCases(scenes, walkCases, 1), segments, limit);
     if (cases.empty()) throw Error("eval realism: no start/end pairs could be planned in the scenes");
     log(std::to_string(cases.size()) + " long-term cases, " + std::to_string(methods.size()) + " methods, " +
-        (withOpt ? "w/o + w/ opt" : "w/o opt") + ", " + std::to_string(threads) + " threads");
-    std::vector<RealismRow> syn = synthesizedRealismRows(em.sm, methods, scenes, cases, body, withOpt, threads, log);
+        (withOpt ? "w/o opt, w/ opt without and with the foot lock" : "w/o opt") + ", " + std::to_string(threads) + " threads");
+    std::vector<RealismRow> syn = synthesizedRealismRows(em.sm, methods, scenes, cases, body, realismSettings(withOpt), threads, log);
     rows.insert(rows.end(), std::make_move_iterator(syn.begin()), std::make_move_iterator(syn.end()));
     info["models"] = models;
     info["dataset"] = needBank ? data : "";

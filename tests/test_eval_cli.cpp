@@ -126,7 +126,8 @@ BOOST_AUTO_TEST_CASE(bad_inputs_give_one_error_line) {
 }
 
 // eval realism: the captured rows (every test-split category, the train walks) and 3 methods'
-// single 2-second walk w/o and w/ opt, in the markdown, CSV and JSON outputs.
+// single 2-second walk w/o opt, w/ opt without and with the foot lock, in the markdown, CSV and
+// JSON outputs.
 BOOST_AUTO_TEST_CASE(realism_limit_1_end_to_end) {
   const std::string out = std::string(LM_BINARY_DIR) + "/eval_cli_realism";
   fs::remove_all(out);
@@ -140,12 +141,12 @@ BOOST_AUTO_TEST_CASE(realism_limit_1_end_to_end) {
   BOOST_REQUIRE(r.code == 0);
   if (!std::getenv("LM_SANITIZER")) BOOST_TEST(s < 30.0);
   BOOST_TEST(r.err.find("mocap test daz_friendly/07_01.bvh") != std::string::npos);  // one progress line per clip and run
-  BOOST_TEST(r.err.find("[6/6]") != std::string::npos);
+  BOOST_TEST(r.err.find("[9/9]") != std::string::npos);  // 3 methods × (w/o opt, w/ opt no foot lock, w/ opt)
   const auto j = nlohmann::json::parse(r.out);
   BOOST_TEST(j["reference"].get<std::string>() == "mocap_test_walk");
   std::map<std::string, nlohmann::json> rows;
   for (const auto& row : j["rows"]) rows[row["key"].get<std::string>()] = row;
-  for (const char* k : {"mocap_test_walk", "mocap_test_jump", "mocap_test_sit", "mocap_train_walk", "linear_noopt_walk", "hsnms_opt_walk",
+  for (const char* k : {"mocap_test_walk", "mocap_test_jump", "mocap_test_sit", "mocap_train_walk", "linear_noopt_walk", "hsnms_opt_walk", "ours_opt_nolock_walk",
                         "ours_noopt_walk", "ours_opt_walk"})
     BOOST_TEST(rows.count(k) == 1u, k);
   const auto& ref = rows["mocap_test_walk"];

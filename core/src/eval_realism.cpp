@@ -121,14 +121,14 @@ std::string RealismTable::csv() const {
   std::vector<std::string> keys;
   for (const auto& f : gaitMetricFields(GaitMetrics{})) keys.push_back(f.first);
   auto q = [](const std::string& v) { return v.find_first_of(",\"") != std::string::npos ? "\"" + v + "\"" : v; };
-  std::string s = "row,key,source,group,split,method,opt,motions,seconds,clips,failed";
+  std::string s = "row,key,source,group,split,method,opt,setting,motions,seconds,clips,failed";
   for (const auto& k : keys) s += "," + k;
   s += ",skate_vs_mocap,contact_diff_pts_vs_mocap,clearance_vs_mocap";
   for (const auto& k : ex) s += "," + q(k);
   s += "\n";
   for (const RealismRow& r : rows) {
     const RealismRatios rr = realismRatios(*this, r);
-    s += q(r.name) + "," + r.key + "," + r.source + "," + r.group + "," + r.split + "," + r.method + "," + (r.opt ? "1" : "0") + "," +
+    s += q(r.name) + "," + r.key + "," + r.source + "," + r.group + "," + r.split + "," + r.method + "," + (r.opt ? "1" : "0") + "," + r.setting + "," +
          std::to_string(r.gait.motions) + "," + num(r.gait.seconds) + "," + std::to_string(r.clips) + "," + std::to_string(r.failed);
     for (const auto& k : keys) s += "," + num(r.gait.mean(k));
     s += "," + num(rr.skate) + "," + num(rr.contactPts) + "," + num(rr.clearance);
@@ -146,7 +146,7 @@ std::string RealismTable::json() const {
   j["rows"] = json::array();
   for (const RealismRow& r : rows) {
     json o = {{"name", r.name}, {"key", r.key}, {"source", r.source}, {"group", r.group}, {"split", r.split}, {"method", r.method},
-              {"opt", r.opt}, {"motions", r.gait.motions}, {"seconds", r.gait.seconds}, {"clips", r.clips}, {"failed", r.failed}};
+              {"opt", r.opt}, {"setting", r.setting}, {"motions", r.gait.motions}, {"seconds", r.gait.seconds}, {"clips", r.clips}, {"failed", r.failed}};
     o["metrics"] = json::object();
     o["defined"] = json::object();
     for (const auto& f : gaitMetricFields(GaitMetrics{})) {
@@ -221,16 +221,22 @@ std::vector<RealismRow> capturedRealismRows(const std::string& dataDir, const Bo
   return rows;
 }
 
+std::vector<RealismSetting> realismSettings(bool withOpt) {
+  std::vector<RealismSetting> s = {{"noopt", "w/o opt", false, false}};
+  if (withOpt) s.push_back({"opt_nolock", "w/ opt, no foot lock", true, false}), s.push_back({"opt", "w/ opt", true, true});
+  return s;
+}
+
 std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, const std::vector<EvalMethod>& methods,
                                                const std::vector<EvalScene>& scenes, const std::vector<EvalCase>& cases,
-                                               const BodyModel& body, bool withOpt, int threads,
+                                               const BodyModel& body, const std::vector<RealismSetting>& settings, int threads,
                                                const std::function<void(const std::string&)>& progress) {
   struct Job {
-    int c = 0, m = 0, opt = 0;
+    int c = 0, m = 0, opt = 0;  // opt: index into settings
     bool ok = false;
     GaitMetrics g;
   };
-  const int nOpt = withOpt ? 2 : 1;
+  const int nOpt = int(settings.size());
   std::vector<Job> jobs;
   for (int c = 0; c < int(cases.size()); ++c)
     for (int m = 0; m < int(methods.size()); ++m)
@@ -251,7 +257,8 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
       const EvalScene& sc = scenes[size_t(c.scene)];
       SynthesisRequest rq;
       rq.start = c.start, rq.end = c.end, rq.action = c.action, rq.seed = c.seed;
-      rq.optimize = j.opt == 1;
+      rq.optimize = settings[size_t(j.opt)].optimize;
+      rq.footLock = settings[size_t(j.opt)].footLock;
       const auto t0 = Clock::now();
       std::string error;
       try {
@@ -266,13 +273,13 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
       if (!progress) continue;
       char b[512];
       if (j.ok)
-        std::snprintf(b, sizeof b, "[%d/%zu] %s | %s%s: toe skate %.3f contact %.2f clearance %s step %s cadence %s (%.1f s)", k,
-                      jobs.size(), c.label.c_str(), methods[size_t(j.m)].name.c_str(), j.opt ? " w/ opt" : "", j.g.footSkateToeMps,
+        std::snprintf(b, sizeof b, "[%d/%zu] %s | %s %s: toe skate %.3f contact %.2f clearance %s step %s cadence %s (%.1f s)", k,
+                      jobs.size(), c.label.c_str(), methods[size_t(j.m)].name.c_str(), settings[size_t(j.opt)].label.c_str(), j.g.footSkateToeMps,
                       j.g.contactFraction, fmt(j.g.swingClearanceM, 3).c_str(), fmt(j.g.stepLengthM, 2).c_str(),
                       fmt(j.g.cadenceSpm, 0).c_str(), since(t0));
       else
-        std::snprintf(b, sizeof b, "[%d/%zu] %s | %s%s: FAILED: %s", k, jobs.size(), c.label.c_str(), methods[size_t(j.m)].name.c_str(),
-                      j.opt ? " w/ opt" : "", error.c_str());
+        std::snprintf(b, sizeof b, "[%d/%zu] %s | %s %s: FAILED: %s", k, jobs.size(), c.label.c_str(), methods[size_t(j.m)].name.c_str(),
+                      settings[size_t(j.opt)].label.c_str(), error.c_str());
       std::lock_guard<std::mutex> g(mu);
       progress(b);
     }
@@ -290,9 +297,10 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
         r.source = "synthesis";
         r.group = kind;
         r.method = methods[size_t(m)].key;
-        r.opt = o == 1;
-        r.key = r.method + (r.opt ? "_opt_" : "_noopt_") + kind;
-        r.name = methods[size_t(m)].name + (r.opt ? " w/ opt" : " w/o opt") + ", " + kind + " cases";
+        r.opt = settings[size_t(o)].optimize;
+        r.setting = settings[size_t(o)].key;
+        r.key = r.method + "_" + r.setting + "_" + kind;
+        r.name = methods[size_t(m)].name + " " + settings[size_t(o)].label + ", " + kind + " cases";
         bool any = false;
         for (const Job& j : jobs) {
           if (j.m != m || j.opt != o || std::string(evalCaseKind(cases[size_t(j.c)])) != kind) continue;

@@ -5,7 +5,8 @@
 // into pieces of the long-term case lengths (2, 4, 6 s), averaged per group: every category of the
 // test split (subjects 7, 13, 14) and the train split's walks. "motion capture, walks (test)" is
 // the reference row. Synthesized rows: the long-term cases of `longmotion eval` (eval_cases.h) for
-// every method, w/o and w/ the optimizer, averaged per method, optimizer setting and case kind.
+// every method, w/o the optimizer, with it, and with it and the foot-lock stage, averaged per
+// method, setting and case kind.
 // Every row holds GaitAverage means; extra holds optional columns that later stages add by name
 // (a learned score, say), printed after the ruler's columns.
 #pragma once
@@ -28,6 +29,7 @@ struct RealismRow {
   std::string split;         ///< mocap: "test" / "train"; synthesis: ""
   std::string method;        ///< synthesis: evalMethodKeys() key; mocap: ""
   bool opt = false;          ///< synthesis with the optimizer
+  std::string setting;       ///< synthesis: RealismSetting key ("noopt", "opt_nolock", "opt")
   int clips = 0;             ///< mocap clips (or synthesis cases) that gave a motion
   int failed = 0;            ///< synthesis runs that failed (left out)
   GaitAverage gait;
@@ -65,13 +67,23 @@ RealismRatios realismRatios(const RealismTable& t, const RealismRow& r);
 std::vector<RealismRow> capturedRealismRows(const std::string& dataDir, const BodyModel& model, const std::vector<double>& lengthsSec,
                                             int limit, const std::function<void(const std::string&)>& progress = {});
 
-/// Synthesized rows: every case × method × (w/o opt, and w/ opt when withOpt) through
-/// synthesizeWith on `threads` threads, the ruler on the whole motion (floor = the scene SDF's
-/// floor). Rows in order: opt setting, method, case kind (walk, then sit); kinds with no case are
-/// left out. progress(line) after each run.
+/// One way of running synthesis for the synthesized rows: the segments as predicted ("noopt",
+/// "w/o opt"), followed by the optimizer without the foot-lock stage ("opt_nolock", "w/ opt, no
+/// foot lock"), or by the optimizer and the foot-lock stage as `synthesize` does ("opt", "w/ opt").
+struct RealismSetting {
+  std::string key, label;
+  bool optimize = false, footLock = false;
+};
+/// noopt, then (withOpt) opt_nolock and opt.
+std::vector<RealismSetting> realismSettings(bool withOpt);
+
+/// Synthesized rows: every case × method × setting through synthesizeWith on `threads` threads,
+/// the ruler on the whole motion (floor = the scene SDF's floor). Rows in order: setting, method,
+/// case kind (walk, then sit); kinds with no case are left out. Keys <method>_<setting>_<kind>.
+/// progress(line) after each run.
 std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, const std::vector<EvalMethod>& methods,
                                                const std::vector<EvalScene>& scenes, const std::vector<EvalCase>& cases,
-                                               const BodyModel& body, bool withOpt, int threads,
+                                               const BodyModel& body, const std::vector<RealismSetting>& settings, int threads,
                                                const std::function<void(const std::string&)>& progress = {});
 
 /// A table of rows; reference = the row keyed "mocap_test_walk".
