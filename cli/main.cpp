@@ -29,6 +29,7 @@ int trainRealismEncoder(const std::vector<std::string>& args);
 int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
 int evalFid(const std::vector<std::string>& args);
+int evalRealism(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
@@ -102,6 +103,7 @@ const std::vector<Entry>& evalTable() {
       {"recon", lm::cli::evalRecon, "reconstruction of held-out segments and sub-goal samples for every trained network"},
       {"fid", lm::cli::evalFid, "realism FID reference numbers on captured motion: train vs test floor, halves, corrupted copies"},
       {"all", lm::cli::evalAll, "the paper's tables: every baseline, long-term runs in held-out rooms, report (also: eval --options)"},
+      {"realism", lm::cli::evalRealism, "the realism ruler (gait metrics) on motion capture and on every method's long-term runs"},
   };
   return t;
 }
