@@ -9,6 +9,8 @@
 #include "cli.h"
 #include "longmotion/eval_realism.h"
 #include "longmotion/mannequin.h"
+#include "longmotion/mocap_corpus.h"
+#include "longmotion/realism_encoder.h"
 #include "longmotion/training_data.h"
 
 namespace lm::cli {
@@ -96,7 +98,37 @@ int evalRealism(const std::vector<std::string>& argv) {
       info["cases"].push_back({{"label", c.label}, {"scene", scenes[size_t(c.scene)].name}, {"action", evalCaseKind(c)},
                                {"seconds", 2 * c.segments}, {"seed", c.seed}});
   }
-  const RealismTable t = makeRealismTable(std::move(rows));
+  RealismTable t = makeRealismTable(std::move(rows));
+  // The learned realism distance: every row's windows against the captured test clips' windows,
+  // read against the captured train-vs-test distance (the floor).
+  const std::string encoderFile = models + "/realism_encoder.safetensors";
+  if (fs::exists(encoderFile)) {
+    RealismEncoder enc;
+    enc.load(encoderFile);
+    std::map<std::string, std::string> category;
+    for (const MocapClipInfo& c : listMocap(mocap)) category[c.file] = c.category;
+    std::map<std::string, std::vector<std::vector<Points>>> train, test;
+    for (auto& c : capturedJoints(mocap, Split::Train, body, false)) train[category[c.file]].push_back(std::move(c.joints));
+    for (auto& c : capturedJoints(mocap, Split::Test, body, false)) test[category[c.file]].push_back(std::move(c.joints));
+    std::map<std::string, RealismFidReference> refs;
+    for (const auto& [cat, clips] : test) {
+      RealismFidReference r;
+      r.test = realismFeatures(enc, clips, 30.f);
+      const auto tr = train.find(cat);
+      if (tr != train.end() && r.test.rows() >= 2) {
+        const Eigen::MatrixXd f = realismFeatures(enc, tr->second, 30.f);
+        r.trainWindows = int(f.rows());
+        if (f.rows() >= 2) r.floor = frechetDistance(f, r.test);
+      }
+      info["realism_fid_floor"][cat] = r.floor;
+      log("realism FID reference " + cat + ": " + std::to_string(r.test.rows()) + " test windows, floor (train vs test, " +
+          std::to_string(r.trainWindows) + " train windows) " + std::to_string(r.floor));
+      refs[cat] = std::move(r);
+    }
+    addRealismFid(t, enc, refs);
+  } else {
+    log("no " + encoderFile + ": the realism FID column is left out");
+  }
   const double elapsed = since();
   char head[256];
   std::snprintf(head, sizeof head, "%zu rows; elapsed %.1f s. Definitions: docs/metrics.md (\"Realism ruler\"), docs/eval.md (\"Realism\").",

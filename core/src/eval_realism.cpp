@@ -1,7 +1,9 @@
 // The realism ruler on captured and synthesized motion (eval_realism.h, docs/eval.md "Realism").
 #include "longmotion/eval_realism.h"
+#include "longmotion/realism_encoder.h"
 
 #include <algorithm>
+#include <limits>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -205,6 +207,7 @@ std::vector<RealismRow> capturedRealismRows(const std::string& dataDir, const Bo
           for (int b = 0; step > 0 && b + step < int(pm.joints.size()); b += step + 1) {
             const std::vector<Points> piece(pm.joints.begin() + b, pm.joints.begin() + b + step + 1);
             g.row.gait.add(gaitMetrics(piece, m.fps, 0.f, rest));
+            g.row.joints.push_back(piece);
             ++pieces;
           }
         }
@@ -235,6 +238,7 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
     int c = 0, m = 0, opt = 0;  // opt: index into settings
     bool ok = false;
     GaitMetrics g;
+    std::vector<Points> joints;  // floor at y = 0
   };
   const int nOpt = int(settings.size());
   std::vector<Job> jobs;
@@ -265,6 +269,8 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
         const SynthesisResult res = synthesizeWith(models, sc.ps, body, rq, methods[size_t(j.m)].seg);
         const PosedMotion pm = poseMotion(body, res.motion, false);
         j.g = gaitMetrics(pm.joints, res.motion.fps, sc.ps.sdf.floorY(), footRest(body, res.motion.beta, ws));
+        j.joints = pm.joints;
+        for (Points& p : j.joints) p.col(1).array() -= sc.ps.sdf.floorY();
         j.ok = true;
       } catch (const Error& e) {
         error = e.what();
@@ -307,6 +313,7 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
           any = true;
           if (!j.ok) { ++r.failed; continue; }
           r.gait.add(j.g);
+          r.joints.push_back(j.joints);
           ++r.clips;
         }
         if (any) rows.push_back(std::move(r));
@@ -320,6 +327,18 @@ RealismTable makeRealismTable(std::vector<RealismRow> rows) {
   for (size_t i = 0; i < t.rows.size(); ++i)
     if (t.rows[i].key == "mocap_test_walk") t.reference = int(i);
   return t;
+}
+
+void addRealismFid(RealismTable& t, const RealismEncoder& encoder, const std::map<std::string, RealismFidReference>& byGroup) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (RealismRow& r : t.rows) {
+    const auto it = byGroup.find(r.group);
+    const Eigen::MatrixXd f = realismFeatures(encoder, r.joints, 30.f);
+    const bool ok = it != byGroup.end() && f.rows() >= 2 && it->second.test.rows() >= 2;
+    const double d = ok ? frechetDistance(f, it->second.test) : nan;
+    r.extra["realism_fid"] = d;
+    r.extra["fid_x_floor"] = ok && it->second.floor > 0 ? d / it->second.floor : nan;
+  }
 }
 
 }  // namespace lm

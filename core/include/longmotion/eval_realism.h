@@ -34,6 +34,9 @@ struct RealismRow {
   int failed = 0;            ///< synthesis runs that failed (left out)
   GaitAverage gait;
   std::map<std::string, double> extra;  ///< optional columns by name (NaN: not measured)
+  /// The row's motions as joint sequences (55×3 per frame, 30 fps, floor moved to y = 0), kept for
+  /// scores over the whole set such as the realism FID (addRealismFid); not written out.
+  std::vector<std::vector<Points>> joints;
 };
 
 struct RealismTable {
@@ -88,5 +91,22 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
 
 /// A table of rows; reference = the row keyed "mocap_test_walk".
 RealismTable makeRealismTable(std::vector<RealismRow> rows);
+
+class RealismEncoder;
+/// The reference of one kind of motion for the learned realism distance: the encoder's features
+/// of the captured test clips' 2-s windows of that category, and the floor = the distance of the
+/// captured train clips of the category to them.
+struct RealismFidReference {
+  Eigen::MatrixXd test;
+  double floor = 0;
+  int trainWindows = 0;
+};
+/// The learned realism distance of every row whose group has a reference: extra["realism_fid"] =
+/// frechetDistance of the encoder's features of the row's 2-s windows (stride 5) against its
+/// group's reference, extra["fid_x_floor"] = that / the group's floor. Walk rows are read against
+/// captured walks, sit rows against captured sits: the test split as a whole mixes jumps and
+/// exercise, against which a slow shuffle scores better than a captured walk. Rows with fewer
+/// than 2 windows or without a reference get NaN.
+void addRealismFid(RealismTable& t, const RealismEncoder& encoder, const std::map<std::string, RealismFidReference>& byGroup);
 
 }  // namespace lm

@@ -12,7 +12,8 @@
 //     at the start of the next, so the foot leaves and lands continuously; then the foot is raised
 //     until the toe clears the floor by at least clearance(s) = min(maxClearance, clearancePerStep
 //     × step length) × sin(π s), s ∈ [0, 1] the swing phase (captured swing feet rise 8–10 cm at
-//     mid-swing for a 0.6 m step; a foot that shuffles in place barely lifts);
+//     mid-swing; the training walks' median toe clearance is 0.10 m; a foot that shuffles in place
+//     barely lifts);
 //   before the first / after the last run D is that run's boundary value.
 // The spine, arms and head keep their rotations; the pelvis only comes down where a leg cannot
 // otherwise reach its foot (pelvisDrop). Deterministic; elementary functions from
@@ -46,8 +47,8 @@ struct FootLockOptions {
   float floorY = 0.f;            ///< floor height (m)
   float maxReach = 0.995f;       ///< IK reach limit as a fraction of thigh + shin length
   bool lift = true;              ///< raise swing feet (clearance profile above)
-  float maxClearance = 0.09f;    ///< toe clearance at mid-swing for long steps (m)
-  float clearancePerStep = 0.15f;///< clearance per metre of step length (short steps lift less)
+  float maxClearance = 0.10f;    ///< toe clearance at mid-swing for long steps (m)
+  float clearancePerStep = 0.18f;///< clearance per metre of step length (short steps lift less)
   int minSwingFrames = 4;        ///< shorter swings are not lifted
   /// A frame in which neither foot is labelled keeps its lower foot planted when that foot's sole
   /// is within supportHeightM of the floor (walks have no flight phase; jumps still fly).
