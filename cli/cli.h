@@ -34,6 +34,10 @@ class Args {
 
 /// Writes bytes to path atomically (temporary file + rename); creates parent directories.
 void writeFileAtomic(const std::string& path, const std::string& bytes);
+/// Standard base64 (with '=' padding), for images inlined in HTML reports.
+std::string base64(const std::string& in);
+/// '<', '>' and '&' escaped for HTML text.
+std::string htmlEscape(const std::string& s);
 
 using Command = std::function<int(const std::vector<std::string>& args)>;
 

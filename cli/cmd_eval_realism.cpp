@@ -8,12 +8,72 @@
 
 #include "cli.h"
 #include "longmotion/eval_realism.h"
+#include "longmotion/bvh.h"
+#include "longmotion/filmstrip.h"
 #include "longmotion/mannequin.h"
+#include "longmotion/png_write.h"
 #include "longmotion/mocap_corpus.h"
 #include "longmotion/realism_encoder.h"
 #include "longmotion/training_data.h"
 
 namespace lm::cli {
+
+namespace {
+
+FilmstripOptions stripOptions(float floorY) {
+  FilmstripOptions fo;
+  fo.panels = 8, fo.panelWidth = 200, fo.panelHeight = 250, fo.floorY = floorY;
+  return fo;
+}
+std::string figureHtml(const std::string& caption, const RgbImage& img) {
+  return "<figure><img src='data:image/png;base64," + base64(encodePng(img)) + "'><figcaption>" + htmlEscape(caption) +
+         "</figcaption></figure>\n";
+}
+
+// Filmstrips of a captured test walk and a captured test sit (on the floor only).
+std::string capturedFilmstrips(const std::string& mocap, const BodyModel& body) {
+  std::string html;
+  for (const MocapClipInfo& c : listMocap(mocap)) {
+    if (c.file != "daz_friendly/07_01.bvh" && c.file != "mb_friendly/14_31.bvh") continue;
+    const Motion m = retargetBvh(loadBvh(c.path), body, RetargetOptions{}, nullptr, c.file);
+    html += figureHtml("motion capture, " + c.category + " (test): " + c.file + ", " + std::to_string(m.numFrames()) + " frames",
+                       renderFilmstrip(body, m, nullptr, stripOptions(0.f)));
+  }
+  return html;
+}
+
+// Filmstrips of the first 4-s walk case and the first sit case: ours w/ opt (and w/o opt and
+// without the foot lock) and the HSNMS-like retrieval w/ opt, in their scene.
+std::string exampleFilmstrips(const SynthesisModels& sm, const std::vector<EvalMethod>& methods, const std::vector<EvalScene>& scenes,
+                              const std::vector<EvalCase>& cases, const BodyModel& body, bool withOpt) {
+  std::string html;
+  for (const char* kind : {"walk", "sit"}) {
+    const EvalCase* c = nullptr;
+    for (const EvalCase& e : cases)
+      if (std::string(evalCaseKind(e)) == kind && (!c || (e.segments == 2 && c->segments != 2))) c = &e;
+    if (!c) continue;
+    const EvalScene& sc = scenes[size_t(c->scene)];
+    for (const EvalMethod& m : methods) {
+      if (m.key != "ours" && m.key != "hsnms") continue;
+      for (const RealismSetting& st : realismSettings(withOpt)) {
+        if (m.key == "hsnms" && st.key != "opt") continue;
+        SynthesisRequest rq;
+        rq.start = c->start, rq.end = c->end, rq.action = c->action, rq.seed = c->seed;
+        rq.optimize = st.optimize, rq.footLock = st.footLock;
+        try {
+          const SynthesisResult res = synthesizeWith(sm, sc.ps, body, rq, m.seg);
+          html += figureHtml(c->label + " — " + m.name + " " + st.label,
+                             renderFilmstrip(body, res.motion, &sc.ps.scene, stripOptions(sc.ps.sdf.floorY())));
+        } catch (const Error& e) {
+          html += "<p>" + htmlEscape(c->label + " — " + m.name + " " + st.label + ": " + e.what()) + "</p>\n";
+        }
+      }
+    }
+  }
+  return html;
+}
+
+}  // namespace
 
 int evalRealism(const std::vector<std::string>& argv) {
   namespace fs = std::filesystem;
@@ -71,6 +131,7 @@ int evalRealism(const std::vector<std::string>& argv) {
 
   const BodyModel body = buildMannequin();
   std::vector<RealismRow> rows = capturedRealismRows(mocap, body, lengthsSec, 0, log);  // every clip: a few seconds
+  std::string figures = capturedFilmstrips(mocap, body);
   nlohmann::json info = {{"mocap", mocap}, {"lengths_s", lengthsSec}, {"limit", limit}};
   if (withSynthesis) {
     const EvalModels em = EvalModels::load(models);
@@ -89,6 +150,7 @@ int evalRealism(const std::vector<std::string>& argv) {
     log(std::to_string(cases.size()) + " long-term cases, " + std::to_string(methods.size()) + " methods, " +
         (withOpt ? "w/o opt, w/ opt without and with the foot lock" : "w/o opt") + ", " + std::to_string(threads) + " threads");
     std::vector<RealismRow> syn = synthesizedRealismRows(em.sm, methods, scenes, cases, body, realismSettings(withOpt), threads, log);
+    figures += exampleFilmstrips(em.sm, methods, scenes, cases, body, withOpt);
     rows.insert(rows.end(), std::make_move_iterator(syn.begin()), std::make_move_iterator(syn.end()));
     info["models"] = models;
     info["dataset"] = needBank ? data : "";
@@ -143,11 +205,15 @@ int evalRealism(const std::vector<std::string>& argv) {
   fs::create_directories(out);
   writeFileAtomic(out + "/realism.md", md);
   writeFileAtomic(out + "/realism.csv", t.csv());
+  writeFileAtomic(out + "/realism.html", "<!doctype html><meta charset='utf-8'><title>longmotion realism ruler</title>\n"
+                                         "<style>body{font-family:sans-serif;margin:1em}img{max-width:100%}pre{font-size:11px}</style>\n"
+                                         "<h1>longmotion realism ruler</h1>\n<p>" + htmlEscape(head) + "</p>\n<h2>Filmstrips</h2>\n" +
+                                         figures + "<h2>Table</h2>\n<pre>" + htmlEscape(t.markdown()) + "</pre>\n");
   nlohmann::json J = nlohmann::json::parse(t.json());
   J["info"] = info;
   J["elapsed_s"] = elapsed;
   writeFileAtomic(out + "/realism.json", J.dump(1));
-  log("wrote " + out + "/realism.md, realism.csv, realism.json");
+  log("wrote " + out + "/realism.md, realism.csv, realism.json, realism.html");
   if (a.has("json")) std::printf("%s\n", J.dump().c_str());
   else std::printf("%s", md.c_str());
   return 0;

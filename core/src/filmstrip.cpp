@@ -97,8 +97,10 @@ void fillTriangle(FilmCanvas& cv, const CameraFrame& cf, const ClipVert& a, cons
   const double minx = std::min({sx[0], sx[1], sx[2]}), maxx = std::max({sx[0], sx[1], sx[2]});
   const double miny = std::min({sy[0], sy[1], sy[2]}), maxy = std::max({sy[0], sy[1], sy[2]});
   // pixel i is sampled at i + 0.5
-  const int x0 = int(std::max(0.0, std::ceil(minx - 0.5))), x1 = int(std::min(double(W - 1), std::floor(maxx - 0.5)));
-  const int y0 = int(std::max(0.0, std::ceil(miny - 0.5))), y1 = int(std::min(double(H - 1), std::floor(maxy - 0.5)));
+  // (clamped to the image before the conversion: a far-off vertex must not overflow an int)
+  if (!std::isfinite(minx + maxx + miny + maxy)) return;
+  const int x0 = int(std::clamp(std::ceil(minx - 0.5), 0.0, double(W))), x1 = int(std::clamp(std::floor(maxx - 0.5), -1.0, double(W - 1)));
+  const int y0 = int(std::clamp(std::ceil(miny - 0.5), 0.0, double(H))), y1 = int(std::clamp(std::floor(maxy - 0.5), -1.0, double(H - 1)));
   if (x0 > x1 || y0 > y1) return;
   // barycentric weight of vertex k = (A_k x + B_k y + C_k) / area, from the edge opposite k
   double A[3], B[3], C[3];
