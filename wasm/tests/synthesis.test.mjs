@@ -123,6 +123,8 @@ test('full default synthesis in a generated room, compared with the native CLI',
                    'penetration_max', 'foot_skate_mps', 'jerk_mps3'])
     assert.equal(res.metrics[k], summary[k], `${k}: native ${summary[k]} wasm ${res.metrics[k]}`);
   assert.deepEqual(res.metrics.energy_after, summary.energy_after);
+  assert.deepEqual(res.metrics.foot_lock, summary.foot_lock, 'the foot-lock stage ran the same in both');
+  assert.ok(res.metrics.foot_lock.contact_runs > 0);
 
   res.dispose();
   room.dispose();
