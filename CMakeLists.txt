@@ -111,6 +111,8 @@ else()
   file(GLOB LM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.cpp)
   add_executable(longmotion ${LM_CLI_SOURCES})
   target_link_libraries(longmotion PRIVATE longmotion_core)
+  # a build tree's CLI finds the committed weights from any working directory
+  target_compile_definitions(longmotion PRIVATE LONGMOTION_SOURCE_MODELS="${CMAKE_SOURCE_DIR}/models")
   target_compile_options(longmotion PRIVATE -Wall -Wextra)
   set_target_properties(longmotion PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 

@@ -34,6 +34,11 @@ class Args {
 
 /// Writes bytes to path atomically (temporary file + rename); creates parent directories.
 void writeFileAtomic(const std::string& path, const std::string& bytes);
+/// The weights directory of a command that reads them: --models DIR, else $LONGMOTION_MODELS, else
+/// the first of ./models, <executable's dir>/../share/longmotion/models (an install) and the source
+/// tree's models/ (a build tree) that holds pose_prior.safetensors. Throws lm::Error naming every
+/// place it looked when none does.
+std::string modelsDir(const Args& a);
 /// Standard base64 (with '=' padding), for images inlined in HTML reports.
 std::string base64(const std::string& in);
 /// '<', '>' and '&' escaped for HTML text.

@@ -118,4 +118,22 @@ std::string htmlEscape(const std::string& s) {
   return o;
 }
 
+std::string modelsDir(const Args& a) {
+  if (a.has("models")) return a.get("models");
+  const char* e = std::getenv("LONGMOTION_MODELS");
+  if (e && *e) return e;
+  std::vector<std::string> places = {"models"};
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) places.push_back((exe.parent_path() / ".." / "share" / "longmotion" / "models").lexically_normal().string());
+#ifdef LONGMOTION_SOURCE_MODELS
+  places.push_back(LONGMOTION_SOURCE_MODELS);
+#endif
+  for (const std::string& d : places)
+    if (std::filesystem::exists(std::filesystem::path(d) / "pose_prior.safetensors", ec)) return d;
+  std::string where;
+  for (const std::string& d : places) where += (where.empty() ? "" : ", ") + d;
+  throw Error("models: none of " + where + " holds pose_prior.safetensors (give --models DIR or set LONGMOTION_MODELS)");
+}
+
 }  // namespace lm::cli

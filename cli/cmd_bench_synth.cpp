@@ -128,8 +128,7 @@ int benchSynth(const std::vector<std::string>& argv) {
   for (float l : lengths)
     if (!(l >= 2 && l <= 120) || std::fmod(l, 2.f) != 0)
       throw Error("--lengths: each length must be an even number of seconds in 2..120");
-  const char* me = std::getenv("LONGMOTION_MODELS");
-  const std::string modelsDir = a.get("models", me && *me ? me : "models");
+  const std::string modelsDir = lm::cli::modelsDir(a);
   const bool quiet = a.has("json");
   auto note = [&](const char* fmt, auto... v) {
     if (!quiet) std::fprintf(stderr, fmt, v...);

@@ -222,8 +222,7 @@ int evalAll(const std::vector<std::string>& argv) {
          "eval");
   if (!a.positional().empty()) throw Error("eval: unexpected argument '" + a.positional()[0] + "' (subjects: all, recon)");
   const std::string data = a.get("data", "out/dataset.safetensors");
-  const char* me = std::getenv("LONGMOTION_MODELS");
-  const std::string models = a.get("models", me && *me ? me : "models");
+  const std::string models = modelsDir(a);
   const std::string scenesDir = a.get("scenes", "none");
   const std::string out = a.get("out", "out/eval");
   const int limit = a.integer("limit", 0, 0, 1 << 30);

@@ -27,8 +27,7 @@ int evalFid(const std::vector<std::string>& argv) {
   }
   Args a(argv, {"json"}, {"data", "models", "stride", "limit", "slide-cm", "slide-period", "jitter-cm"}, "eval fid");
   const std::string data = a.get("data", defaultDataPath());
-  const char* me = std::getenv("LONGMOTION_MODELS");
-  const std::string models = a.get("models", me && *me ? me : "models");
+  const std::string models = modelsDir(a);
   const int stride = a.integer("stride", kRealismDefaultStride, 1, 600);
   const int limit = a.integer("limit", 0, 0, 100000);
   RealismCorruptionParams cp;

@@ -104,8 +104,7 @@ int evalRealism(const std::vector<std::string>& argv) {
   if (!a.positional().empty()) throw Error("eval realism: unexpected argument '" + a.positional()[0] + "'");
   const std::string data = a.get("data", "out/dataset.safetensors");
   const std::string mocap = a.get("mocap", defaultDataPath());
-  const char* me = std::getenv("LONGMOTION_MODELS");
-  const std::string models = a.get("models", me && *me ? me : "models");
+  const std::string models = modelsDir(a);
   const std::string scenesDir = a.get("scenes", "none");
   const std::string out = a.get("out", "out/eval_realism");
   const int limit = a.integer("limit", 0, 0, 1 << 30);

@@ -55,8 +55,7 @@ int evalRecon(const std::vector<std::string>& argv) {
   }
   Args a(argv, {"json"}, {"data", "models", "split", "out", "limit", "samples"}, "eval recon");
   const std::string data = a.get("data", "out/dataset.safetensors");
-  const char* me = std::getenv("LONGMOTION_MODELS");
-  const std::string models = a.get("models", me && *me ? me : "models");
+  const std::string models = modelsDir(a);
   const std::string splitS = a.get("split", "test");
   if (splitS != "test" && splitS != "validation") throw Error("--split: expected test or validation, got '" + splitS + "'");
   const Split split = splitS == "test" ? Split::Test : Split::Validation;

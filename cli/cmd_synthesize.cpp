@@ -22,11 +22,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string modelsDir(const Args& a) {
-  const char* e = std::getenv("LONGMOTION_MODELS");
-  return a.get("models", e && *e ? e : "models");
-}
-
 double r4(double x) { return std::round(x * 1e4) / 1e4; }
 
 // "x,z[,heading]" → position (+ heading)

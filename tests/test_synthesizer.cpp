@@ -160,3 +160,27 @@ BOOST_AUTO_TEST_CASE(cli_synthesize_json_and_errors) {
     BOOST_TEST(!fs::exists(dir + "/bad.glb"));
   }
 }
+
+BOOST_AUTO_TEST_CASE(cli_finds_its_weights_from_any_directory) {
+  namespace fs = std::filesystem;
+  const std::string dir = std::string(LM_BINARY_DIR) + "/synth_cwd";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const Room& r = room7();
+  char args[1024];
+  std::snprintf(args, sizeof args, "synthesize --room 7 --start %.3f,%.3f --end %.3f,%.3f --no-optimize --candidates 1 --json --out m.glb",
+                r.room.targets[0].x(), r.room.targets[0].z(), r.room.targets[1].x(), r.room.targets[1].z());
+  // no --models, no $LONGMOTION_MODELS, a working directory without models/: the build tree's
+  // CLI falls back to the source tree's committed weights
+  const int rc = std::system(("cd '" + dir + "' && env -u LONGMOTION_MODELS '" + clirun::cli() + "' " + args +
+                              " > out.txt 2> err.txt < /dev/null").c_str());
+  BOOST_TEST(WIFEXITED(rc));
+  BOOST_TEST(WEXITSTATUS(rc) == 0, clirun::slurp(dir + "/err.txt"));
+  BOOST_TEST(clirun::slurp(dir + "/out.txt").find("\"frames\"") != std::string::npos);
+  BOOST_TEST(fs::file_size(dir + "/m.glb") > 100u);
+  // an explicit $LONGMOTION_MODELS is used as given: its missing file is named
+  const int rc2 = std::system(("cd '" + dir + "' && LONGMOTION_MODELS=/nonexistent/w '" + clirun::cli() + "' " + args +
+                               " > out2.txt 2> err2.txt < /dev/null").c_str());
+  BOOST_TEST(WEXITSTATUS(rc2) == 2);
+  BOOST_TEST(clirun::slurp(dir + "/err2.txt").find("/nonexistent/w/") != std::string::npos, clirun::slurp(dir + "/err2.txt"));
+}
