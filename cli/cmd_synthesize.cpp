@@ -133,6 +133,10 @@ void printSummary(const json& j) {
   std::printf("\n  time: scene %.2f s, synthesis %.2f s (sub-goals %.2f, segments %.2f, optimize %.2f)\n",
               j["timings_s"]["scene_prep"].get<double>(), j["timings_s"]["synthesize"].get<double>(), j["timings_s"]["subgoals"].get<double>(),
               j["timings_s"]["segments"].get<double>(), j["timings_s"]["optimize"].get<double>());
+  if (j.contains("snapped"))
+    for (const auto& q : j["snapped"])
+      std::printf("  %s moved %.2f m onto the walkable area, to (%.3f, %.3f)\n", q["point"].get<std::string>().c_str(),
+                  q["moved_m"].get<double>(), q["to"][0].get<double>(), q["to"][1].get<double>());
   for (auto& [k, v] : j["files"].items()) std::printf("  wrote %s\n", v.get<std::string>().c_str());
 }
 
@@ -146,7 +150,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
         "         [--film FILE.png [--film-frames N]]\n"
-        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--interp] [--json]\n"
+        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--snap M] [--interp] [--json]\n"
         "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
@@ -155,10 +159,12 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "  +Y, 0 = facing +Z, 90 = facing +X. Generated rooms use parametric furniture (reproducible\n"
         "  on a fresh clone). --interp replaces the networks by linear interpolation (baseline).\n"
         "  --no-foot-lock skips the last stage (planted feet held, swing feet lifted, leg IK).\n"
+        "  --snap M: start, via and end points up to M m (default 0.3, 0 = strict) off the walkable area\n"
+        "  move to the nearest walkable point (reported as \"snapped\").\n"
         "  Prints a summary, or with --json: frames, seconds, non_collision, contact, penetration_mean,\n"
         "  penetration_max, foot_skate_mps, goal_err_m, sit_success, per-stage timings.\n"
         "  --request FILE.json fills the request from a file ({\"scene\"|\"room\", \"up\", \"scale\", \"start\":[x,z,h?],\n"
-        "  \"end\", \"via\":[[x,z],...], \"action\", \"beta\":[..10], \"seed\", \"candidates\", \"optimize\", \"foot_lock\", \"interp\"});\n"
+        "  \"end\", \"via\":[[x,z],...], \"action\", \"beta\":[..10], \"seed\", \"candidates\", \"optimize\", \"foot_lock\", \"snap\", \"interp\"});\n"
         "  flags given as well override the file's values.\n"
         "  --film FILE.png renders a filmstrip: N (default 8, --film-frames) evenly spaced frames of the\n"
         "  body in the scene, each panel labelled with its time.\n");
@@ -166,7 +172,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   }
   Args a(argv, {"json", "no-optimize", "no-foot-lock", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
-          "models", "model", "candidates", "stages", "request", "film", "film-frames"},
+          "models", "model", "candidates", "stages", "request", "film", "film-frames", "snap"},
          "synthesize");
   // --request FILE.json first; every flag given overrides the file.
   RequestFile rf;
@@ -190,6 +196,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   if (a.has("candidates")) rq.candidates = a.integer("candidates", 6, 1, 64);
   if (a.has("no-optimize")) rq.optimize = false;
   if (a.has("no-foot-lock")) rq.footLock = false;
+  if (a.has("snap")) rq.snap = float(a.number("snap", 0.3, 0, 2));
   if (a.has("interp")) rq.useNetworks = false;
   if (a.has("stages")) {
     // "iterations,lr,contact,collision,smooth,foot;..." (design §9 weights per stage)

@@ -184,3 +184,65 @@ BOOST_AUTO_TEST_CASE(cli_finds_its_weights_from_any_directory) {
   BOOST_TEST(WEXITSTATUS(rc2) == 2);
   BOOST_TEST(clirun::slurp(dir + "/err2.txt").find("/nonexistent/w/") != std::string::npos, clirun::slurp(dir + "/err2.txt"));
 }
+
+BOOST_AUTO_TEST_CASE(points_just_off_the_walkable_area_snap_onto_it) {
+  const Room& r = room7();
+  const WalkableMap& w = r.ps.walk;
+  const Eigen::Vector2f a(r.room.targets[0].x(), r.room.targets[0].z());
+  BOOST_REQUIRE(w.walkableAt(a.x(), a.y()));
+  // off-area points at a given distance: from the walkable start, step toward −x (the wall near
+  // the door) until the map ends, then on beyond the boundary
+  Eigen::Vector2f edge = a;
+  while (w.walkableAt(edge.x() - 0.01f, edge.y())) edge.x() -= 0.01f;
+  auto offBy = [&](float d) {
+    // the point whose nearest walkable cell centre is about d away
+    Eigen::Vector2f p = edge;
+    float qx = 0, qz = 0;
+    for (int i = 0; i < 400; ++i) {
+      p.x() -= 0.005f;
+      w.nearestWalkable(p.x(), p.y(), qx, qz);
+      if ((Eigen::Vector2f(qx, qz) - p).norm() >= d) break;
+    }
+    return p;
+  };
+  const Eigen::Vector2f end(r.room.targets[1].x(), r.room.targets[1].z());
+  for (float d : {0.1f, 0.25f}) {
+    SynthesisRequest rq;
+    rq.start = offBy(d);
+    rq.end = end;
+    rq.optimize = false;
+    rq.candidates = 1;
+    BOOST_REQUIRE(!w.walkableAt(rq.start.x(), rq.start.y()));
+    const SynthesisResult res = synthesize(models(), r.ps, body(), rq);
+    BOOST_REQUIRE_EQUAL(res.snapped.size(), 1u);
+    BOOST_TEST(res.snapped[0].point == "start");
+    BOOST_TEST(res.snapped[0].movedM >= d - 0.01f);
+    BOOST_TEST(res.snapped[0].movedM <= d + 0.01f);
+    BOOST_TEST(w.walkableAt(res.snapped[0].to.x(), res.snapped[0].to.y()));
+    const std::string j = synthesisSummaryJson("room 7", rq, res, scoreSynthesis(body(), r.ps, rq, res));
+    BOOST_TEST(j.find("\"snapped\":[{\"from\"") != std::string::npos, j);
+    // strict: today's refusal, naming the nearest walkable point
+    rq.snap = 0.f;
+    try {
+      synthesize(models(), r.ps, body(), rq);
+      BOOST_ERROR("snap 0 accepted a point " << d << " m off the walkable area");
+    } catch (const Error& e) {
+      BOOST_TEST(std::string(e.what()).find("is not walkable") != std::string::npos, e.what());
+    }
+  }
+  // 0.5 m off: beyond the default tolerance, refused with the planner's message
+  SynthesisRequest far;
+  far.start = offBy(0.5f);
+  far.end = end;
+  far.optimize = false;
+  try {
+    synthesize(models(), r.ps, body(), far);
+    BOOST_ERROR("a start 0.5 m off the walkable area was accepted");
+  } catch (const Error& e) {
+    BOOST_TEST(std::string(e.what()).find("request: start") == 0, e.what());
+    BOOST_TEST(std::string(e.what()).find("nearest walkable point") != std::string::npos, e.what());
+  }
+  SynthesisRequest bad;
+  bad.snap = 3.f;
+  BOOST_CHECK_THROW(validateRequest(bad), Error);
+}

@@ -286,6 +286,7 @@ lm::SynthesisRequest parseRequest(const val& q) {
   if (q["candidates"].isNumber()) r.candidates = q["candidates"].as<int>();
   if (q["optimize"].isFalse()) r.optimize = false;
   if (q["footLock"].isFalse()) r.footLock = false;
+  if (q["snap"].isNumber()) r.snap = q["snap"].as<float>();
   if (q["interp"].isTrue()) r.useNetworks = false;
   lm::validateRequest(r);
   return r;

@@ -60,6 +60,8 @@ export interface SynthesisRequest {
   optimize?: boolean;
   /** after the optimizer: planted feet stay fixed, swing feet lift, legs solved by IK (default true) */
   footLock?: boolean;
+  /** start / via / end points up to this many metres off the walkable area move onto it (default 0.3, 0 = strict) */
+  snap?: number;
   /** linear interpolation between sub-goal bodies instead of the networks (baseline; default false) */
   interp?: boolean;
   /** the scene (default: the last one loaded or generated) */
@@ -152,6 +154,8 @@ export interface SynthesisMetrics {
   timings_s: { plan: number; subgoals: number; segments: number; optimize: number; foot_lock: number; synthesize: number };
   /** the foot-lock stage's counts (when it ran) */
   foot_lock?: { contact_runs: number; swings_lifted: number; unreached: number; max_displacement_m: number };
+  /** request points moved onto the walkable area (request.snap) */
+  snapped?: { point: string; from: [number, number]; to: [number, number]; moved_m: number }[];
 }
 
 export interface SynthesisResult {

@@ -170,7 +170,7 @@ function checkPoint(p, what, allowHeading) {
   return out;
 }
 
-const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'interp', 'scene']);
+const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'snap', 'interp', 'scene']);
 
 function normalizeRequest(q) {
   if (q === null || typeof q !== 'object' || Array.isArray(q)) fail(`request: must be an object { start, end, ... }, got ${describe(q)}`);
@@ -202,6 +202,10 @@ function normalizeRequest(q) {
   if (q.candidates !== undefined) {
     if (!Number.isInteger(q.candidates) || q.candidates < 1 || q.candidates > 64) fail(`request: candidates must be an integer in 1..64, got ${describe(q.candidates)}`);
     r.candidates = q.candidates;
+  }
+  if (q.snap !== undefined) {
+    if (!finite(q.snap) || q.snap < 0 || q.snap > 2) fail(`request: snap must be a number of metres in [0, 2], got ${describe(q.snap)}`);
+    r.snap = q.snap;
   }
   for (const k of ['optimize', 'footLock', 'interp'])
     if (q[k] !== undefined) {

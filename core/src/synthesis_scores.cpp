@@ -39,6 +39,12 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
   j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
                     {"optimize", r4(res.seconds.optimize)}, {"foot_lock", r4(res.seconds.footLock)},
                     {"synthesize", r4(res.seconds.total)}};
+  if (!res.snapped.empty()) {
+    j["snapped"] = nlohmann::json::array();
+    for (const SynthesisResult::Snapped& q : res.snapped)
+      j["snapped"].push_back({{"point", q.point}, {"from", {r4(q.from.x()), r4(q.from.y())}}, {"to", {r4(q.to.x()), r4(q.to.y())}},
+                              {"moved_m", r4(q.movedM)}});
+  }
   if (res.footLock)
     j["foot_lock"] = {{"contact_runs", res.footLock->runs}, {"swings_lifted", res.footLock->lifted},
                       {"unreached", res.footLock->unreached}, {"max_displacement_m", r4(res.footLock->maxDisplacementM)}};
@@ -63,7 +69,9 @@ SynthesisScores scoreSynthesis(const BodyModel& body, const PreparedScene& ps, c
   s.footSkateMps = footSkatingMps(pm.vertices, {body.contactParts.at("left_foot_sole"), body.contactParts.at("right_foot_sole")},
                                   res.motion.fps, floorY);
   if (pm.joints.size() >= 4) s.jerk = meanJerk(pm.joints, res.motion.fps);
-  const Eigen::Vector2f goal = res.sit ? res.sit->seated : rq.end;
+  Eigen::Vector2f goal = res.sit ? res.sit->seated : rq.end;
+  for (const SynthesisResult::Snapped& q : res.snapped)
+    if (q.point == "end") goal = q.to;  // the end moved onto the walkable area
   s.goalErrM = goalErrorM(pm.joints.back().row(0).transpose(), goal);
   BodyWorkspace ws = makeWorkspace(body);
   s.realism = gaitMetrics(pm.joints, res.motion.fps, floorY, footRest(body, res.motion.beta, ws));

@@ -147,6 +147,7 @@ void validateRequest(const SynthesisRequest& r) {
     if (!std::isfinite(r.beta[i]) || std::abs(r.beta[i]) > 5) bad("beta", "must be finite and within [-5, 5]");
   if (r.candidates < 1 || r.candidates > 64) bad("candidates", "must be within 1..64");
   if (r.maxSegments < 1 || r.maxSegments > 1000) bad("maxSegments", "must be within 1..1000");
+  if (!(r.snap >= 0 && r.snap <= 2)) bad("snap", "must be within [0, 2] m");
 }
 
 const Affordance* nearestSeat(const Scene& scene, const Eigen::Vector2f& p, float maxDistance) {
@@ -199,9 +200,20 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     if (!seat) throw Error("request: action sit, but no seat within 1.5 m of end " + xz(rq.end));
     sit = sitTarget(*seat, ps.walk);
   }
-  std::vector<FloorXZ> stops = {rq.start};
-  for (const auto& v : rq.via) stops.push_back(v);
-  stops.push_back(sit ? sit->approach : rq.end);
+  // points a little off the walkable area (a click beside a table leg) move onto it
+  auto snapped = [&](const FloorXZ& p, const std::string& name) {
+    if (rq.snap <= 0 || ps.walk.walkableAt(p.x(), p.y())) return p;
+    float qx = 0, qz = 0;
+    if (!ps.walk.nearestWalkable(p.x(), p.y(), qx, qz)) return p;
+    const FloorXZ q(qx, qz);
+    const float d = (q - p).norm();
+    if (d > rq.snap) return p;  // the planner refuses it, naming the nearest walkable point
+    res.snapped.push_back({name, p, q, d});
+    return q;
+  };
+  std::vector<FloorXZ> stops = {snapped(rq.start, "start")};
+  for (size_t i = 0; i < rq.via.size(); ++i) stops.push_back(snapped(rq.via[i], "via " + std::to_string(i + 1)));
+  stops.push_back(sit ? sit->approach : snapped(rq.end, "end"));
   std::vector<Subgoal> goals;
   for (size_t leg = 0; leg + 1 < stops.size(); ++leg) {
     PlannedPath p;
@@ -227,9 +239,9 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     }
   }
   Subgoal first;
-  first.position = rq.start;
+  first.position = stops.front();
   first.headingDeg = rq.startHeadingDeg ? *rq.startHeadingDeg
-                                        : (goals.empty() ? 0.f : headingOfStep(rq.start, res.path.points.size() > 1 ? res.path.points[1] : goals[0].position));
+                                        : (goals.empty() ? 0.f : headingOfStep(stops.front(), res.path.points.size() > 1 ? res.path.points[1] : goals[0].position));
   goals.insert(goals.begin(), first);
   if (sit) {
     goals.back().headingDeg = sit->approachHeadingDeg;  // arrive with the back to the seat

@@ -77,6 +77,7 @@ test('malformed requests throw with clear messages; planner errors match the CLI
     [{ start: [1, 1], end: [1, 1], candidates: 0 }, /request: candidates must be an integer in 1\.\.64/],
     [{ start: [1, 1], end: [1, 1], optimize: 'no' }, /request: optimize must be a boolean/],
     [{ start: [1, 1], end: [1, 1], footLock: 1 }, /request: footLock must be a boolean/],
+    [{ start: [1, 1], end: [1, 1], snap: 5 }, /request: snap must be a number of metres in \[0, 2\]/],
     [{ start: [1, 1], end: [1, 1], stat: [0, 0] }, /request: unknown field 'stat'/],
   ];
   for (const [q, re] of bad) assert.throws(() => lm.synthesize(q), clearError(re), JSON.stringify(q));

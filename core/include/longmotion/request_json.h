@@ -3,7 +3,7 @@
 //   {"scene": "room.glb" | "room": 7, "up": "y"|"z", "scale": 1,
 //    "start": [x, z, heading_deg?], "end": [x, z, heading_deg?], "via": [[x, z], ...],
 //    "action": "walk"|"sit"|"lie", "beta": [b0, ... up to 10], "seed": n, "candidates": k,
-//    "optimize": true, "foot_lock": true, "interp": false}
+//    "optimize": true, "foot_lock": true, "snap": 0.3, "interp": false}
 //
 // Every key is optional (the CLI's flags fill or override them); unknown keys are an error (typos
 // would otherwise be silently ignored). Ranges are the CLI's: seed and room integers in

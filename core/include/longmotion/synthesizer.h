@@ -98,6 +98,10 @@ struct SynthesisRequest {
   MotionOptimizerOptions optimizer = synthesisOptimizerDefaults();
   SubgoalOptions spacing;         ///< sub-goal spacing along the route
   int maxSegments = 60;           ///< refuse longer requests (each segment is 2 s)
+  /// Start, via points and a walk's end that lie off the walkable area by at most this much (m)
+  /// move to the nearest walkable point (SynthesisResult::snapped says which and how far); 0 =
+  /// strict (such points are refused). Within [0, 2].
+  float snap = 0.3f;
 };
 
 /// Checks ranges and finiteness; throws lm::Error "request: <field> <reason>".
@@ -118,6 +122,13 @@ struct SynthesisResult {
   MotionOptimizerProfile optimizerProfile;  ///< where the optimizer's time went
   std::optional<FootLockReport> footLock;   ///< the foot-lock stage's labels and counts (when it ran)
   std::optional<SitTarget> sit;         ///< the seat used (sit)
+  /// Request points moved onto the walkable area (SynthesisRequest::snap): "start", "via 1", …, "end".
+  struct Snapped {
+    std::string point;
+    Eigen::Vector2f from = Eigen::Vector2f::Zero(), to = Eigen::Vector2f::Zero();
+    float movedM = 0;
+  };
+  std::vector<Snapped> snapped;
   StageTimes seconds;
 };
 
