@@ -346,8 +346,13 @@ std::vector<Case> cases() {
       "synthesize --request %DIR%/typo.json");
   cli("CLI synthesize", "--request without start", "synthesize: --start x,z and --end x,z are required", "synthesize --request %DIR%/nostart.json");
   cli("CLI synthesize", "start inside furniture",
+      "request: start (1.30, 1.00) is not walkable (inside or within the body radius of an obstacle, or off the floor); the nearest walkable point (0.88, 1.02) is 0.43 m away",
+      "synthesize --room 7 --start 1.3,1 --end 2.9,1.0 --out %DIR%/unwalkable.glb");
+  cli("CLI synthesize", "start in furniture, strict points (--snap 0)",
       "request: start (1.00, 1.00) is not walkable (inside or within the body radius of an obstacle, or off the floor); the nearest walkable point (0.88, 1.02) is 0.13 m away",
-      "synthesize --room 7 --start 1,1 --end 2.9,1.0 --out %DIR%/unwalkable.glb");
+      "synthesize --room 7 --start 1,1 --end 2.9,1.0 --snap 0 --out %DIR%/unwalkable.glb");
+  cli("CLI synthesize", "--snap out of range", "--snap: 3 is out of range [0, 2]",
+      "synthesize --room 7 --start 1,1 --end 2.9,1.0 --snap 3 --out %DIR%/unwalkable.glb");
   cli("CLI synthesize", "unreachable goal (outside the room)",
       "request: end (50.00, 50.00) is not walkable (inside or within the body radius of an obstacle, or off the floor); the nearest walkable point (3.28, 6.08) is 64.13 m away",
       "synthesize --room 7 --start 0.5,4.63 --end 50,50 --out %DIR%/unreachable.glb");

@@ -83,11 +83,12 @@ test('malformed requests throw with clear messages; planner errors match the CLI
   for (const [q, re] of bad) assert.throws(() => lm.synthesize(q), clearError(re), JSON.stringify(q));
   assert.throws(() => lm.synthesize(shortRequest, { onProgress: 3 }), clearError(/onProgress must be a function/));
 
-  // errors from the C++ core carry the CLI's message (stderr minus "longmotion: error: ")
+  // errors from the C++ core carry the CLI's message (stderr minus "longmotion: error: "); strict
+  // points (snap 0): with the default snap, (1, 1) and (2.9, 1) move onto the walkable area
   for (const [q, args] of [
-    [{ start: [1, 1], end: [2.9, 1.0] }, ['--start', '1,1', '--end', '2.9,1.0']],
+    [{ start: [1, 1], end: [2.9, 1.0], snap: 0 }, ['--start', '1,1', '--end', '2.9,1.0', '--snap', '0']],
     [{ start: [0.5, 4.63], end: [3, 3], action: 'sit' }, ['--start', '0.5,4.63', '--end', '3,3', '--action', 'sit']],
-    [{ start: [0.5, 4.63], end: [2.9, 1.0], via: [[1, 1]] }, ['--start', '0.5,4.63', '--end', '2.9,1.0', '--via', '1,1']],
+    [{ start: [0.5, 4.63], end: [2.9, 1.0], via: [[1, 1]], snap: 0 }, ['--start', '0.5,4.63', '--end', '2.9,1.0', '--via', '1,1', '--snap', '0']],
   ]) {
     let msg = null;
     try { room.synthesize(q); } catch (e) { assert.ok(e instanceof LongMotionError); msg = e.message; }
@@ -124,7 +125,7 @@ test('repeated synthesize/dispose does not grow memory', { skip: noWeights }, ()
     res.toGLB();
     res.toJSON();
     res.dispose();
-    try { room.synthesize({ start: [1, 1], end: [2, 2] }); } catch { /* an error path too */ }
+    try { room.synthesize({ start: [1, 1], end: [2, 2], snap: 0 }); } catch { /* an error path too */ }
     let calls = 0;
     try { room.synthesize(shortRequest, { onProgress: () => ++calls < 3 }); } catch { /* cancelled mid-way */ }
     lm.loadScene(obj, { format: 'obj', up: 'z', scale: 0.01 }).dispose();
