@@ -46,3 +46,14 @@ test('wasm poses the body and rejects bad parameters without aborting', async ()
   p[7] = 0;
   assert.equal(m.poseBody(p).joints.length, 165);
 });
+
+test('one version: the CLI, the WebAssembly module, the npm package and CMake agree', async () => {
+  const m = await load();
+  const cliVersion = execFileSync(cli, ['--version'], { encoding: 'utf8' }).trim();
+  const pkg = JSON.parse(readFileSync(path.join(root, 'wasm/package.json'), 'utf8'));
+  const cmake = /project\(longmotion VERSION ([0-9.]+)/.exec(readFileSync(path.join(root, 'CMakeLists.txt'), 'utf8'))[1];
+  assert.equal(m.version, cliVersion);
+  assert.equal(pkg.version, cliVersion);
+  assert.equal(cmake, cliVersion);
+  assert.match(readFileSync(path.join(root, 'CHANGELOG.md'), 'utf8'), new RegExp(`^## ${cliVersion.replace(/\./g, '\\.')} `, 'm'));
+});
