@@ -1,6 +1,6 @@
 // longmotion bench nn — forward+backward throughput of the nn runtime next to plain Eigen.
 //
-// mlp_gflops:      the PoseNet head of design §9 (1120 → 1024 → 3360, LeakyReLU, batch 16) on a
+// mlp_gflops:      the paper PoseNet head (1120 → 1024 → 3360, LeakyReLU, batch 16) on a
 //                  tape, input requiring a gradient (it comes from the bi-LSTM in PoseNet), so one
 //                  iteration = 3 × the forward matmul FLOPs (y, dW, dX for both layers).
 // pointnet_gflops: PointNetEncoder (3 → 64 → 128 → 256, instance norm, ReLU, max) on 16 × 2048 points;

@@ -1,5 +1,5 @@
-// longmotion bench (synth) — the whole synthesis, stage by stage, native and WebAssembly in one run
-// (issue 11). Everything is measured in this process except the WebAssembly rows, which come from
+// longmotion bench (synth) — the whole synthesis, stage by stage, native and WebAssembly in one run.
+// Everything is measured in this process except the WebAssembly rows, which come from
 // `node wasm/bench.mjs --requests FILE` run right after on the same machine with the same requests.
 //
 // Requests (generated room 7, the default room): 6 s = the default request (door → across the room,

@@ -1,5 +1,5 @@
-// `longmotion eval` (no subject, or `eval all`): the paper's tables on our data (issue 8, design §8,
-// docs/eval.md). Reconstruction of held-out test segments from their ground-truth start and end
+// `longmotion eval` (no subject, or `eval all`): the paper's tables on our data
+// (docs/eval.md). Reconstruction of held-out test segments from their ground-truth start and end
 // bodies (Table 1, Table 4's ground-truth column), long-term runs of 2, 4 and 6 seconds in held-out
 // rooms for every baseline with and without the optimization (Table 2 in-scene scores, Table 3 with
 // automatic scores in place of the human study, Table 4 neighbour v2v), diversity (APD over 10
@@ -561,7 +561,7 @@ int evalAll(const std::vector<std::string>& argv) {
                            fmt(x.sk.mean(), 3), fmt(x.jk.mean(), 1), fmt(x.gl.mean(), 3), x.sit.n ? fmt(x.sit.mean(), 0) : "–",
                            fmt(x.v2v.mean(), 2), fmt(x.sec.mean(), 1), std::to_string(x.failed)});
     }
-  // Acceptance (issue 8): ours w/ opt against every other method/opt row on non-collision,
+  // Acceptance check: ours w/ opt against every other method/opt row on non-collision,
   // contact, foot skating (all runs) and MPJPE (Table 1, w/o opt: the test split has no mesh scene).
   Table tacc{"acceptance", "Acceptance check — Ours w/ opt against every baseline",
              "Within noise: the difference is at most 2 standard errors (sd/√n of both means combined). MPJPE compares the "

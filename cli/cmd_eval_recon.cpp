@@ -1,5 +1,5 @@
 // `longmotion eval recon`: reconstruction of held-out segments given their ground-truth start
-// and end bodies (design §8) for every trained variant in a models folder and the linear
+// and end bodies (docs/eval.md) for every trained variant in a models folder and the linear
 // interpolation baseline, per class group; and the sub-goal CVAE at held-out sub-goals
 // (penetration, diversity, sitting at seated sub-goals). Markdown + JSON.
 #include <algorithm>

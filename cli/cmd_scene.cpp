@@ -1,4 +1,4 @@
-// `longmotion inspect scene` and `longmotion bench scene` (issue 3).
+// `longmotion inspect scene` and `longmotion bench scene`.
 #include <algorithm>
 #include <chrono>
 #include <cmath>

@@ -199,7 +199,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   if (a.has("snap")) rq.snap = float(a.number("snap", 0.3, 0, 2));
   if (a.has("interp")) rq.useNetworks = false;
   if (a.has("stages")) {
-    // "iterations,lr,contact,collision,smooth,foot;..." (design §9 weights per stage)
+    // "iterations,lr,contact,collision,smooth,foot;..." (weights per stage)
     rq.optimizer.stages.clear();
     std::stringstream ss(a.get("stages"));
     std::string item;

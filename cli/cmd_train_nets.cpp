@@ -283,7 +283,7 @@ nlohmann::json trainSegmentNet(const std::string& kind, const Common& o, const T
   L.title = "train " + runName;
   L.train = limited(d.segmentIndices(Split::Train), o.limit);
   L.val = limited(d.segmentIndices(Split::Validation), o.limit);
-  L.epochs = o.epochs > 0 ? o.epochs : 20;  // design §9 (paper); ours too, with early stopping
+  L.epochs = o.epochs > 0 ? o.epochs : 20;  // the paper's; ours too, with early stopping
   L.batch = o.batch > 0 ? o.batch : 16;
   L.lr = o.lr > 0 ? o.lr : 1e-3f;
   L.seed = o.seed;
@@ -474,7 +474,7 @@ nlohmann::json trainCvae(const Common& o, const TrainingData& d, const BodyModel
   }
   auto weightsAt = [&](double epoch) {
     CvaeLossWeights w;
-    w.kl = 0.1f * float(std::min(1.0, epoch / 7.5));  // design §9: annealed over 7.5 epochs
+    w.kl = 0.1f * float(std::min(1.0, epoch / 7.5));  // annealed over 7.5 epochs
     return w;
   };
   L.step = [&](int r, const std::vector<int>& idx, nn::Rng& rng, double epoch) {

@@ -1,4 +1,4 @@
-// embind layer of the synthesis API (issue 9). The JS package (index.mjs) is the public surface;
+// embind layer of the synthesis API. The JS package (index.mjs) is the public surface;
 // these functions are its internal, low-level half:
 //
 //   * Objects live in C++ registries and cross to JS as integer handles (scene, models, result);

@@ -1,5 +1,5 @@
 // Type declarations of the longmotion JavaScript API (index.mjs).
-// Conventions (design §3): metres, +Y up, floor points are [x, z], headings in degrees about +Y
+// Conventions: metres, +Y up, floor points are [x, z], headings in degrees about +Y
 // (0 = facing +Z, 90 = facing +X), 30 frames per second.
 
 export type Bytes = ArrayBuffer | Uint8Array | ArrayBufferView;

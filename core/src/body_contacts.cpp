@@ -1,4 +1,4 @@
-// Contact vertex sets by region (design §1 E_cont; replaces PROX's vertex lists). Works for
+// Contact vertex sets by region (for the contact term E_cont; replaces PROX's vertex lists). Works for
 // any body in SMPL-X form: regions come from the dominant skinning joint of each vertex, its
 // rest position relative to the joints and its rest normal (T-pose, facing +Z, palms down).
 #include <algorithm>

@@ -1,4 +1,4 @@
-// BodyModel forward and backward (design §4; body-reference §1.4). See body_model.h.
+// BodyModel forward and backward. See body_model.h.
 #include "longmotion/body_model.h"
 
 #include <cmath>

@@ -1,5 +1,5 @@
 // Motion analysis for the datasets: per-frame body state, segment windows and their classes,
-// canonicalization to a segment start (design §3, §6). Contracts in dataset.h.
+// canonicalization to a segment start. Contracts in dataset.h.
 #include <algorithm>
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Scene pairing (replaces PROX, design §6): seeded recipes of boxes that fit a clip, the recipe's
+// Scene pairing (replaces PROX): seeded recipes of boxes that fit a clip, the recipe's
 // triangle scene, and the fit metrics measured with the scene's SDF. Contracts in dataset.h.
 #include <algorithm>
 #include <cmath>

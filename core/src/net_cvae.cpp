@@ -1,4 +1,4 @@
-// SubgoalCVAE: a body at a sub-goal from a latent and the scene around it (design §1 step 1, §9).
+// SubgoalCVAE: a body at a sub-goal from a latent and the scene around it.
 // Contract in networks.h.
 #include <cmath>
 

@@ -1,5 +1,5 @@
-// RouteNet, PoseNet and BaseNet: the short-term motion between two sub-goal bodies (design §1
-// step 2, §9). Contract in networks.h.
+// RouteNet, PoseNet and BaseNet: the short-term motion between two sub-goal bodies.
+// Contract in networks.h.
 #include "longmotion/networks.h"
 #include "longmotion/nn/ops.h"
 

@@ -62,9 +62,9 @@ MotionOptimizerOptions synthesisOptimizerDefaults() {
   o.stages = {{20, 0.01f, 1.f, 2.f, 5.f, 0.f}, {50, 0.01f, 0.5f, 1.f, 5.f, 3.f}};
   o.pivotLabelsOnce = true;  // stage 1 has no foot term: labels from the networks' motion, not its rounding
   // Nearest contact samples re-queried every 4th iteration (ICP-style in between): the KD-tree
-  // searches were the optimizer's largest cost after the decoder; issue 7's 20 runs with 1 / 3 / 4:
-  // non-collision 0.995 / 0.995 / 0.995, foot skating 0.513 / 0.509 / 0.509 m/s, contact
-  // 0.995 / 0.996 / 0.996 (models/README.md).
+  // searches were the optimizer's largest cost after the decoder; the 20 runs of scripts/eval_synthesis.mjs
+  // with 1 / 3 / 4: non-collision 0.995 / 0.995 / 0.995, foot skating 0.513 / 0.509 / 0.509 m/s,
+  // contact 0.995 / 0.996 / 0.996 (docs/decisions.md).
   o.contactRefresh = 4;
   return o;
 }

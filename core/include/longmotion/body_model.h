@@ -1,4 +1,4 @@
-// longmotion — BodyModel: the parametric body in SMPL-X form (design §4, body-reference §1.4).
+// longmotion — BodyModel: the parametric body in SMPL-X form.
 //
 // Model/Data split: a BodyModel is immutable and shared; a BodyWorkspace holds every buffer
 // one evaluation needs, so evaluating a pose allocates nothing. Algorithms are free functions.
@@ -10,7 +10,7 @@
 //             v        = Σ_k w_vk A_k [v_posed; 1] + t,  A_k = G_k · [I | −J_k]   (sparse LBS)
 //   joints returned are G translations + t (they include the global rotation).
 //
-// Parameters (design §3): t (3), r (6D, global orientation), 21 body-joint rotations (6D each,
+// Parameters: t (3), r (6D, global orientation), 21 body-joint rotations (6D each,
 // joints 1..21 in SMPL-X order), hand PCA h (12 left + 12 right), β (10). Jaw and eyes stay at
 // identity. A hand joint's local rotation is exp(mean + Σ h_k basis_k) per SMPL-X (§1.5).
 #pragma once
@@ -53,7 +53,7 @@ struct BodyModel {
   Faces faces;                      ///< F×3, counter-clockwise seen from outside
   HandBasis handBasisLeft, handBasisRight;  ///< rows = components, 45 = 15 joints × axis-angle
   HandPose handMeanLeft, handMeanRight;     ///< added to the PCA pose (relaxed hand at h = 0)
-  std::map<std::string, std::vector<int>> contactParts;  ///< named vertex sets (design §1 E_cont)
+  std::map<std::string, std::vector<int>> contactParts;  ///< named vertex sets (contact term E_cont)
 
   int numVertices() const { return static_cast<int>(vTemplate.rows()); }
   bool hasCorrectives() const { return poseDirs.size() > 0; }

@@ -1,5 +1,5 @@
-// longmotion — differentiable body and scene operations on the nn tape (design §1 optimization,
-// §7 learning losses).
+// longmotion — differentiable body and scene operations on the nn tape (the
+// MotionOptimizer's energies and the training losses).
 //
 // Three custom ops (lm::nn::CustomOp) with hand-written backward passes:
 //   bodyPoints      (t [B,3], r6 [B,6], pose6 [B,126], hands [B,24]; β [B,10] or [1,10] constant)

@@ -2,7 +2,7 @@
 //
 // The training scenes are scene recipes (dataset.h): floor slab, walls, seats, platforms and
 // distractors, all boxes. Their exact SDF costs a few flops per box, so the penetration and
-// contact terms of SubgoalCVAE training (design §9) run in the graph without a voxel grid per
+// contact terms of SubgoalCVAE training run in the graph without a voxel grid per
 // sample (332 recipes × ~40 MB would not fit).
 #pragma once
 #include <algorithm>

@@ -1,4 +1,4 @@
-// longmotion — BVH motion capture files (design §6): parsing and forward kinematics.
+// longmotion — BVH motion capture files: parsing and forward kinematics.
 //
 // Any hierarchy; per-joint channel lists in any order (positions and rotations, any Euler
 // order, applied in the order listed: CHANNELS Zrotation Yrotation Xrotation → R = Rz·Ry·Rx);

@@ -1,6 +1,6 @@
 // longmotion — shared basic types and the error type.
 //
-// Conventions (design §3): metres, seconds, right-handed, +Y up, the rest body faces +Z,
+// Conventions: metres, seconds, right-handed, +Y up, the rest body faces +Z,
 // 30 fps inside, float32 in the core. Row-major N×3 point arrays so xyz are contiguous
 // (the layout glTF buffers and typed arrays use).
 #pragma once

@@ -1,4 +1,4 @@
-// longmotion — ContactIndex: nearest scene surface point queries for the contact term (design §5).
+// longmotion — ContactIndex: nearest scene surface point queries for the contact term.
 //
 // Area-uniform surface samples (expected one per spacing² of area, seeded, stratified per triangle)
 // in a nanoflann 1.4 KD-tree. Queries are const, thread-safe and allocation-free.

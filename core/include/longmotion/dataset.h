@@ -1,5 +1,5 @@
-// longmotion — training datasets from motion capture with fitted scenes (design §3, §6; issue 5
-// items 5–7). Three algorithms, one source file each:
+// longmotion — training datasets from motion capture with fitted scenes.
+// Three algorithms, one source file each:
 //   dataset_motion.cpp   per-frame body state (standing / seated / floor / lying), segment windows
 //                        and their classes, canonicalization to a segment start;
 //   dataset_pairing.cpp  seeded scene recipes that fit a clip (floor + walls, seats under the
@@ -8,7 +8,7 @@
 //   dataset_build.cpp    the whole build: clips → mirrored motions → samples → crops → one
 //                        safetensors file (tensors + JSON recipes in "__metadata__") and stats.
 //
-// Body vector (design §9): 65 = t 3 + 6D r 6 + p 32 (PosePrior μ of the 21 body joints) + h 24.
+// Body vector: 65 = t 3 + 6D r 6 + p 32 (PosePrior μ of the 21 body joints) + h 24.
 // β (10) is per clip and stored per sample.
 #pragma once
 #include <array>
@@ -43,7 +43,7 @@ const char* segmentClassName(SegmentClass c);
 /// Per-frame quantities of a motion posed on a body model (world frame).
 struct MotionTrack {
   std::vector<Vec3> pelvis;            ///< joint 0
-  std::vector<float> headingDeg;       ///< of the global orientation (design §3)
+  std::vector<float> headingDeg;       ///< of the global orientation (headingOf, rotations.h)
   std::vector<float> gluteusMinY;      ///< lowest gluteus vertex
   std::vector<float> leftSoleY, rightSoleY;  ///< lowest sole vertex per foot
   std::vector<float> trunkTiltDeg;     ///< angle of pelvis → neck from vertical
@@ -100,7 +100,7 @@ std::vector<SegmentWindow> segmentWindows(const MotionTrack& track, const std::s
                                           float minDistance = 0.5f);
 
 /// Canonical frame of a body: origin = pelvis projected to the floor (y = 0), heading = the
-/// body's heading (design §3). `restPelvis` is J0(β) (BodyWorkspace::restJoints row 0).
+/// body's heading. `restPelvis` is J0(β) (BodyWorkspace::restJoints row 0).
 struct CanonicalFrame {
   Vec3 origin = Vec3::Zero();
   float headingDeg = 0;

@@ -1,5 +1,5 @@
 // longmotion — long-term synthesis with an exchangeable segment stage, for the evaluation's
-// baselines (issue 8, docs/eval.md). synthesizeWith is LongTermSynthesizer::synthesize
+// baselines (docs/eval.md). synthesizeWith is LongTermSynthesizer::synthesize
 // (synthesizer.h) step for step — the same plan, the same CVAE sub-goal bodies for the same
 // seed, the same chaining and optimizer — except that the 2-second segments between the sub-goal
 // bodies come from a SegmentMethod. With segmentsOursOf(models) it gives synthesize's motion bit

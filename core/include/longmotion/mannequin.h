@@ -1,4 +1,4 @@
-// longmotion — the procedural default body ("mannequin", design §4, body-reference §6).
+// longmotion — the procedural default body ("mannequin").
 //
 // Built by our code, deterministically, with no external data: the 55-joint SMPL-X tree on the
 // symmetrized reference skeleton (feet on y = 0, pelvis 0.95 m up, facing +Z, T-pose); a smooth

@@ -1,4 +1,4 @@
-// longmotion — evaluation metrics (design §8, issue 8). Definitions, units and formulas are
+// longmotion — evaluation metrics. Definitions, units and formulas are
 // written down in docs/metrics.md; this header states each function's contract.
 //
 // Layout: a sequence of point sets is a PointSeq = std::vector<Points>, one N×3 row-major array
@@ -24,7 +24,7 @@ using PointSeq = std::vector<Points>;
 constexpr int kMetricBodyJoints = 22;       ///< MPJPE default: pelvis + the 21 body joints
 constexpr float kContactThresholdM = 0.01f; ///< the paper's modified contact score threshold
 constexpr float kSkateHeightM = 0.03f;      ///< foot skating height threshold H
-constexpr float kSitThresholdM = 0.05f;     ///< sit success: gluteus within 5 cm of the seat (issue 6)
+constexpr float kSitThresholdM = 0.05f;     ///< sit success: gluteus within 5 cm of the seat
 constexpr float kSitMinAboveFloorM = 0.15f; ///< sit success: lowest gluteus vertex this far above the floor
 
 // ------------------------------------------------------------------ posing helper

@@ -1,4 +1,4 @@
-// longmotion — the motion capture corpus under <data>/mocap/cmu (design §6): clip listing from
+// longmotion — the motion capture corpus under <data>/mocap/cmu: clip listing from
 // the manifests and the subject split.
 //
 // Split by CMU subject, never by frame (documented here, used by every learned stage):

@@ -1,4 +1,4 @@
-// longmotion — motion files out (design §10, issue 7 scope 4): motion JSON (read back too),
+// longmotion — motion files out: motion JSON (read back too),
 // AMASS-style .npz, BVH, and a GLB of scene + animated body + sub-goal bodies.
 //
 // Every writer validates its input first (fps > 0, ≥ 1 frame, every value finite: a NaN is

@@ -1,5 +1,5 @@
 // longmotion — MotionOptimizer: the geometric optimization of a long motion in a scene
-// (design §1 step 4, §9; issue 7 scope 1).
+// (the paper's optimization step).
 //
 // Variables per frame: t (3), r (6D, 6), p (pose-prior latent, 32; decoded by PosePrior into the
 // 21 body-joint rotations), h (hand PCA, 24). β is fixed for the sequence. Adam minimizes, per stage,
@@ -96,7 +96,7 @@ struct MotionStage {
 };
 
 struct MotionOptimizerOptions {
-  /// Default = design §9: stage 1 (20 it, contact 2, collision 2, smooth 0.5, foot 0),
+  /// Default = the reference's weights: stage 1 (20 it, contact 2, collision 2, smooth 0.5, foot 0),
   /// stage 2 (50 it, 1, 1, 0.5, 1); lr 0.02.
   std::vector<MotionStage> stages = {{20, 0.02f, 2.f, 2.f, 0.5f, 0.f}, {50, 0.02f, 1.f, 1.f, 0.5f, 1.f}};
   float prior = 0.01f;         ///< λ_prior

@@ -1,11 +1,11 @@
-// longmotion — the learned stages (design §1, §7, §9): SubgoalCVAE, RouteNet, PoseNet, BaseNet,
+// longmotion — the learned stages: SubgoalCVAE, RouteNet, PoseNet, BaseNet,
 // each in two variants:
 //
 //   paper  the reference implementation: world-frame inputs (nothing canonicalized), the
 //          "bi-LSTM" over the two steps [start, end] and one MLP head emitting all 60 frames;
-//          CVAE conditioned on (scene, t + 6D r, β). Sizes of design §9.
-//   ours   inputs canonicalized to the segment start (design §3) and a scene crop around the
-//          segment (design §5); a decoder that is temporal per frame: per-frame features
+//          CVAE conditioned on (scene, t + 6D r, β). Sizes of the reference implementation.
+//   ours   inputs canonicalized to the segment start and a scene crop around the
+//          segment; a decoder that is temporal per frame: per-frame features
 //          (the linear interpolation of the frame, its time, for PoseNet the route) plus a
 //          conditioning vector (start, end, scene feature) → residual dilated 1-D convolutions
 //          over the 60 frames → a per-frame residual added to the linear interpolation. The CVAE
@@ -13,7 +13,7 @@
 //          body (x, z, sin h, cos h) — height, tilt and pose are generated, so a sub-goal on a
 //          seat can be decoded sitting without being told so.
 //
-// Body vectors are 65 = t 3 + 6D r 6 + p 32 (PosePrior latent) + h 24 (design §9). Segment
+// Body vectors are 65 = t 3 + 6D r 6 + p 32 (PosePrior latent) + h 24. Segment
 // outputs are the 60 in-between frames. Route = (t, r) per frame [B, 60, 9]; pose = (p, h)
 // [B, 60, 56]. Parameter names are prefixed "route.", "pose.", "base.", "cvae.". The config is
 // stored in the safetensors metadata ("config": JSON) so a weight file rebuilds its network.
@@ -49,8 +49,8 @@ constexpr int kSegT = kSegmentFrames - 2;  ///< 60 in-between frames
 constexpr int kRouteDim = 9;
 constexpr int kPoseDimNet = kPoseLatent + 2 * kHandPca;  ///< 56
 
-/// Shared pieces: the scene feature of a batch's crop points (PointNet 3 → 64 → 128 → 256,
-/// design §9) followed by a projection; zeros-free — when useScene is false nothing is created.
+/// Shared pieces: the scene feature of a batch's crop points (PointNet 3 → 64 → 128 → 256)
+/// followed by a projection; zeros-free — when useScene is false nothing is created.
 struct SceneEncoder {
   nn::PointNetEncoder pointnet;
   nn::Linear proj;
@@ -129,7 +129,7 @@ class BaseNet {
   TemporalDecoder dec_;
 };
 
-/// Sub-goal CVAE (design §9 sizes for both variants; they differ in the condition):
+/// Sub-goal CVAE (the same sizes for both variants; they differ in the condition):
 /// condition paper = [scene 256, t + 6D r of the body 9, β 10] → 512;
 ///           ours  = [scene 256, cvae condition 8 (above), β 10] → 512.
 class SubgoalCVAE {

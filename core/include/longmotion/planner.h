@@ -1,10 +1,10 @@
-// longmotion — floor path planning for long-term synthesis (issue 7 scope 3, beyond the paper,
+// longmotion — floor path planning for long-term synthesis (beyond the paper,
 // which needed every sub-goal typed in by hand): a collision-free route on the WalkableMap,
 // sub-goals along it that one 2-second segment can walk, and the end pose for sitting on a
 // seat affordance.
 //
 // Floor points are (x, z) in world metres (FloorXZ). Headings are degrees about +Y, 0 = facing
-// +Z, 90 = facing +X, facing direction (sin h, 0, cos h) (design §3).
+// +Z, 90 = facing +X, facing direction (sin h, 0, cos h).
 #pragma once
 #include <Eigen/Core>
 #include <vector>

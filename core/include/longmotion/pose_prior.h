@@ -1,6 +1,6 @@
-// longmotion — PosePrior: our VPoser-like pose VAE (design §2, §9; issue "motion data").
+// longmotion — PosePrior: our VPoser-like pose VAE.
 //
-// 126-d body pose (joints 1..21, 6D each, design §3 layout) ↔ 32-d latent p:
+// 126-d body pose (joints 1..21, 6D each, rotations.h layout) ↔ 32-d latent p:
 //   encoder 126 → 512 → 512 → (μ, log σ²) 32,  decoder 32 → 512 → 512 → 126,
 // LeakyReLU(0.2) between layers. The decoder's raw 6D output is mapped to rotations by
 // Gram-Schmidt (rot6dToMatrix) wherever a pose is used, as VPoser does.

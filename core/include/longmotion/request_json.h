@@ -1,4 +1,4 @@
-// longmotion — synthesis request files (issue 12): `longmotion synthesize --request FILE.json`.
+// longmotion — synthesis request files: `longmotion synthesize --request FILE.json`.
 //
 //   {"scene": "room.glb" | "room": 7, "up": "y"|"z", "scale": 1,
 //    "start": [x, z, heading_deg?], "end": [x, z, heading_deg?], "via": [[x, z], ...],

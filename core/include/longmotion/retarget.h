@@ -1,4 +1,4 @@
-// longmotion — retargeting BVH motion capture onto the body skeleton (design §6).
+// longmotion — retargeting BVH motion capture onto the body skeleton.
 //
 // Joint map (documented per convention in retarget.cpp, `kConventions`): the 22 SMPL-X body
 // joints are matched to source joints by name; the three SMPL-X spine joints are placed along

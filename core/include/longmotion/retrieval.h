@@ -1,4 +1,4 @@
-// longmotion — the HSNMS-like memory-bank baseline of the evaluation (issue 8; paper §4.3,
+// longmotion — the HSNMS-like memory-bank baseline of the evaluation (paper §4.3,
 // after Xu et al. 2020): for a segment's start and end bodies, retrieve the stored training
 // segment whose own start and end bodies are nearest, then blend it bidirectionally so it starts
 // exactly at the given start and ends exactly at the given end. No network, no scene.

@@ -1,4 +1,4 @@
-// longmotion — RoomGenerator: seeded rectangular rooms with furniture (design §5, issue 3).
+// longmotion — RoomGenerator: seeded rectangular rooms with furniture.
 //
 // A room spans x ∈ [0, width], z ∈ [0, depth] (interior), floor top at y = 0 (a 0.1 m slab under
 // the whole room including the walls), walls 0.1 m thick outside the interior, 2.6 m high, one

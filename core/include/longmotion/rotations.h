@@ -1,4 +1,4 @@
-// longmotion — every rotation conversion in one place (design §3).
+// longmotion — every rotation conversion in one place.
 //
 // 6D layout (VPoser / PSI / Wang et al.): the first two COLUMNS of R, flattened row by row:
 //   x = (R00, R01, R10, R11, R20, R21);  a = (x0, x2, x4) is column 0, b = (x1, x3, x5) column 1.
@@ -197,7 +197,7 @@ Eigen::Quaternion<S> slerp(const Eigen::Quaternion<S>& a, Eigen::Quaternion<S> b
 }
 
 /// Yaw (heading, radians) of a rotation: angle about +Y of its forward axis R·ez projected on
-/// the floor, 0 = facing +Z, π/2 = facing +X (design §3).
+/// the floor, 0 = facing +Z, π/2 = facing +X.
 template <class S> S headingOf(const M3<S>& R) {
   V3<S> f = R.col(2);
   return pm::atan2(f.x(), f.z());

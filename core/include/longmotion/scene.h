@@ -1,7 +1,7 @@
 // longmotion — scene geometry: one world-space triangle set with per-object ids, and importers
 // for GLB/glTF (tinygltf, node transforms applied), OBJ and PLY (ASCII + binary little-endian).
 //
-// Conventions (design §3): metres, +Y up, floor at y = 0 where a scene has one, furniture faces +Z,
+// Conventions: metres, +Y up, floor at y = 0 where a scene has one, furniture faces +Z,
 // heading degrees about +Y with 0 = +Z and 90 = +X (facing direction (sin h, 0, cos h)).
 // A Scene is immutable once built; derived structures (SceneSDF, ContactIndex, WalkableMap) are
 // built from it and keep no reference to it unless stated.

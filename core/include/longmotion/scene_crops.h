@@ -1,4 +1,4 @@
-// longmotion — point crops for the PointNet encoders (design §3, §5): a fixed number of scene
+// longmotion — point crops for the PointNet encoders: a fixed number of scene
 // surface points inside a box around a query region, in the canonical frame.
 //
 // Canonical frame: origin at a floor point (the start pelvis projected to the floor), yaw rotated
@@ -20,7 +20,7 @@ struct CropSpec {
   int count = 2048;             ///< points returned (fixed)
 };
 
-/// World → canonical and back (design §3).
+/// World → canonical and back.
 Vec3 toCanonical(const Vec3& p, const Vec3& origin, float headingDeg);
 Vec3 fromCanonical(const Vec3& c, const Vec3& origin, float headingDeg);
 

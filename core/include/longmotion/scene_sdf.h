@@ -1,4 +1,4 @@
-// longmotion — SceneSDF: signed distance field of a scene on a voxel grid (design §5).
+// longmotion — SceneSDF: signed distance field of a scene on a voxel grid.
 //
 // Values live at voxel centres origin + (i + ½, j + ½, k + ½)·voxel; x is the fastest index.
 // Distances are exact (point–triangle) for every voxel within bandVoxels (default 2) of the

@@ -1,4 +1,4 @@
-// longmotion — SMPL-X .npz → BodyModel (design §4, body-reference §1.5–1.6).
+// longmotion — SMPL-X .npz → BodyModel.
 #pragma once
 #include <string>
 

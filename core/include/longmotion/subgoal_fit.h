@@ -1,4 +1,4 @@
-// longmotion — SubgoalFit: scene-geometry fitting of sub-goal bodies (design §1 step 1; issue 6).
+// longmotion — SubgoalFit: scene-geometry fitting of sub-goal bodies.
 //
 // The SubgoalCVAE proposes a posture at a sub-goal; this step puts that posture onto the scene,
 // as PSI (Zhang et al. 2020, "Generating 3D People in Scenes without People" — the CVAE the

@@ -1,4 +1,4 @@
-// longmotion — LongTermSynthesizer: the whole method end to end (design §1, §10; issue 7).
+// longmotion — LongTermSynthesizer: the whole method end to end.
 //
 //   request → scene preparation (SDF, contact KD-tree, walkable map) → planned route and
 //   sub-goals (planner.h; beyond the paper, which needed every sub-goal typed in) → CVAE bodies
@@ -90,8 +90,8 @@ struct SynthesisRequest {
   bool useNetworks = true;        ///< false: linear interpolation between the sub-goal bodies (baseline)
   /// Default: two stages at lr 0.01 with a 10× heavier smoothness term and E_foot 3 (stage 1:
   /// 20 it, contact 1, collision 2, smooth 5; stage 2: 50 it, 0.5, 1, 5, foot 3; E_col per 100 vertices, see
-  /// motion_optimizer.h; collision 20/10 gave non-collision 0.998 but contact 0.908 over issue 7's
-  /// 20 runs, 2/1 gives 0.995 and 0.994). The reference's
+  /// motion_optimizer.h; collision 20/10 gave non-collision 0.998 but contact 0.908 over the 20
+  /// runs of scripts/eval_synthesis.mjs, 2/1 gives 0.995 and 0.994). The reference's
   /// weights (MotionOptimizerOptions' defaults: lr 0.02, smooth 0.5) leave Adam's per-step noise in
   /// the motion: on the demo walk they give jerk 1130 m/s³ and foot skating 0.96 m/s, these 311 and
   /// 0.72 (captured walks: 140–310 and 0.2–0.3).
@@ -165,7 +165,7 @@ const Affordance* nearestSeat(const Scene& scene, const Eigen::Vector2f& p, floa
 
 namespace lm {
 
-/// The in-scene scores of a synthesized motion (design §8; definitions in docs/metrics.md).
+/// The in-scene scores of a synthesized motion (definitions in docs/metrics.md).
 struct SynthesisScores {
   double nonCollision = 0, contact = 0, penetrationMean = 0, penetrationMax = 0;
   double footSkateMps = 0, jerk = 0, goalErrM = 0;

@@ -1,5 +1,5 @@
 // longmotion — losses, data-parallel training steps and the reconstruction evaluation of the
-// learned stages (design §7–§9; networks.h). The CLI (`longmotion train`, cli/cmd_train_nets.cpp)
+// learned stages (networks.h). The CLI (`longmotion train`, cli/cmd_train_nets.cpp)
 // drives these; tests run them on tiny sets.
 #pragma once
 #include <functional>
@@ -42,7 +42,7 @@ nn::Var poseLoss(nn::Tape& t, const PoseNet& net, const SegmentBatch& b, const n
 nn::Var baseLoss(nn::Tape& t, const BaseNet& net, const SegmentBatch& b);
 
 struct CvaeLossWeights {
-  float kl = 0.1f;            ///< design §9 (annealed by the caller)
+  float kl = 0.1f;            ///< annealed by the caller
   float rec = 0.1f;           ///< on (L1 p + 0.5 L1 t + L1 r + 0.1 L1 h), each L1 summed over its block
   float penetration = 0.01f;  ///< Σ over body vertices of max(0, −SDF) (m), per body
   /// mean over the active contact vertices of ρ(max(0, SDF)), ρ(d) = d² / (d² + 0.05²). The
@@ -83,14 +83,14 @@ nn::Tensor sampleSubgoals(const SubgoalCVAE& net, const SubgoalBatch& b, nn::Rng
 /// → [B·K, 65], row i·K + k is sample k of row i. z drawn from rng in that order.
 nn::Tensor sampleSubgoalsTiled(const SubgoalCVAE& net, const SubgoalBatch& b, int K, nn::Rng& rng);
 
-// ------------------------------------------------------------------ reconstruction metrics (design §8)
+// ------------------------------------------------------------------ reconstruction metrics (docs/eval.md)
 
 struct ReconMetrics {
   int segments = 0;
   double l1t = 0, l1r = 0, l1p = 0;  ///< mean L1 × 100 over the 60 in-between frames
   double mpjpeMm = 0, mpvpeMm = 0;   ///< mean per-joint (22 body joints) / per-vertex error, mm
   double v2vMm = 0;                  ///< neighbour v2v: mean error of the per-frame vertex displacement, mm
-  /// In the paired scene (b.boxes and the floor y = 0; design §8's in-scene view of the same
+  /// In the paired scene (b.boxes and the floor y = 0; the in-scene view of the same
   /// frames): vertices with SDF < 0 (%, mean over frames) and the deepest vertex per frame (mm,
   /// mean over frames).
   double insidePct = 0, deepestMm = 0;

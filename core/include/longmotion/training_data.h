@@ -2,7 +2,7 @@
 // file (dataset.h), with batching for the networks (networks.h) and the boxes of each sample's
 // scene recipe for the in-graph penetration and contact terms (box_sdf.h).
 //
-// Two coordinate conventions (design §1, §3, §9):
+// Two coordinate conventions:
 //   canonical  segments: the start body's floor point at the origin, heading +Z (as stored);
 //              sub-goals: the stored crop frame (body within 0.5 m of the origin, any heading);
 //   world      the recipe's world frame = the clip's motion-capture frame, nothing normalized —

@@ -1,4 +1,4 @@
-// longmotion — WalkableMap: where a standing body fits on the floor (design §5, planner input).
+// longmotion — WalkableMap: where a standing body fits on the floor (planner input).
 //
 // Floor cells (default 5 cm) over the SDF's x-z extent. A cell is walkable when a vertical
 // stack of spheres of radius `radius` from just above the floor (floorY + radius + 2 cm) up to

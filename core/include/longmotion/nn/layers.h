@@ -25,7 +25,7 @@ struct Linear {
   Var operator()(Tape& t, Var x) const;
 };
 
-/// Residual block of design §9: y = x + act(fc2(act(fc1(x)))), act = LeakyReLU(slope).
+/// Residual block: y = x + act(fc2(act(fc1(x)))), act = LeakyReLU(slope).
 /// "<name>.fc1" [hidden, dim], "<name>.fc2" [dim, hidden].
 struct ResBlock {
   Linear fc1, fc2;
@@ -49,7 +49,7 @@ struct MLP {
   Var operator()(Tape& t, Var x) const;
 };
 
-/// PointNet encoder of design §9: shared per-point layers ("1×1 conv") sizes[0] → … → sizes.back()
+/// PointNet encoder: shared per-point layers ("1×1 conv") sizes[0] → … → sizes.back()
 /// (default 3 → 64 → 128 → 256), instance norm without affine after each, ReLU after all but the
 /// last, then max over points. x [B, N, sizes[0]] → [B, sizes.back()]. Layers "<name>.conv<k>"
 /// (k = 1, 2, …), weights stored [out, in] (a PyTorch Conv1d weight [out, in, 1] squeezed).

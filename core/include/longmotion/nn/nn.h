@@ -1,5 +1,5 @@
 // longmotion nn — umbrella header: tensors, tape and ops, layers, optimizers, safetensors.
-// Overview (design §7): build a graph on a Tape from parameters/inputs with ops, call
+// Overview: build a graph on a Tape from parameters/inputs with ops, call
 // Tape::backward(loss), step an Adam optimizer; save/load the ParamStore as safetensors.
 #pragma once
 #include "longmotion/nn/layers.h"

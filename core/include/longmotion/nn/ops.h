@@ -53,7 +53,7 @@ Var maxOverPoints(Var x);
 Var instanceNorm(Var x, float eps = 1e-5f);
 
 // ---------------------------------------------------------------- geometry and VAE
-/// x [..., 6] (design §3 6D layout) → [..., 3, 3] rotation matrices (row-major R), via
+/// x [..., 6] (the 6D layout of rotations.h) → [..., 3, 3] rotation matrices (row-major R), via
 /// lm::rot6dToMatrix / rot6dToMatrixBackward.
 Var rot6dToMatrix(Var x);
 /// KL(N(mu, exp(logvar)) || N(0, I)) summed over the last dim: [..., D] → [...].

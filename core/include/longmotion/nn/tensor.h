@@ -1,4 +1,4 @@
-// longmotion nn — float32 tensors and the explicit random number generator (design §7).
+// longmotion nn — float32 tensors and the explicit random number generator.
 //
 // A Tensor is a dense float32 array of rank 0..6 stored row-major and contiguous. Its storage is
 // an Eigen row-major matrix `data` of rows() × cols(), where cols() is the LAST dimension and
