@@ -1,4 +1,4 @@
-// Issue 7's acceptance protocol: 20 start/end pairs over 5 generated rooms (seeds 1-5, parametric
+// The 20-run synthesis protocol: 20 start/end pairs over 5 generated rooms (seeds 1-5, parametric
 // furniture) and the Drake furnished living room, each synthesized with the committed weights
 // ("ours") and with linear interpolation between the same sub-goal bodies + the same optimization
 // ("interp"); prints a Markdown table per run and the summary, and writes out/eval_synthesis.json.

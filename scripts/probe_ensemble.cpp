@@ -1,5 +1,5 @@
-// Probe: test MPJPE of an average of several RouteNet + PoseNet pairs (issue 6's ensembling
-// question), against each pair alone. Not part of the build.
+// Probe: test MPJPE of an average of several RouteNet + PoseNet pairs, against
+// each pair alone. Not part of the build.
 //   g++ -O2 -march=x86-64-v3 -ffp-contract=off -DEIGEN_DONT_VECTORIZE -std=c++17 -I core/include -I/usr/include/eigen3 \
 //     scripts/probe_ensemble.cpp build/liblongmotion_core.a -lpthread -o /tmp/probe_ens
 //   /tmp/probe_ens out/dataset.safetensors models/pose_prior.safetensors DIR1 DIR2 [DIR3 ...]

@@ -1,4 +1,4 @@
-// Optimizer sensitivity and cost probe (the numbers of session 3's note on the MotionOptimizer):
+// Optimizer sensitivity and cost probe for the MotionOptimizer:
 // optimizes the default 6 s request's motion (room 7, 0.5,4.63 -> 2.9,1.0, seed 1), then again with
 // every frame's root moved by a uniform ±EPS, and prints the largest joint difference, CPU time and
 // the optimizer's phase profile. Not part of the build; from the repo root after the native build:

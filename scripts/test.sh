@@ -12,7 +12,7 @@ fi
 cmake --build build-wasm -j "$(nproc)"
 node --test wasm/tests/*.test.mjs tests/js/*.test.mjs web/tests/*.test.mjs
 
-# Sanitizers (issue 12): everything again with clang under AddressSanitizer + UndefinedBehaviorSanitizer
+# Sanitizers: everything again with clang under AddressSanitizer + UndefinedBehaviorSanitizer
 # (-O1, no recovery: the first report fails the test), the whole CTest suite, then every libFuzzer
 # target for 15 s from its seed corpus (scripts/fuzz.sh; seeds made by our own writers).
 if [ ! -f build-asan/build.ninja ]; then

@@ -1,4 +1,4 @@
-// Bad input, every reader and entry point (issue 12): each case feeds one kind of malformed input
+// Bad input, every reader and entry point: each case feeds one kind of malformed input
 // and checks the exact one-line lm::Error message (CLI cases: the "longmotion: error: " line and
 // exit code 2, no output file left behind). The same cases are the table in docs/bad-input.md:
 // the test regenerates the table and fails when the document differs, so the two cannot drift

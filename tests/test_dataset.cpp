@@ -1,4 +1,4 @@
-// Datasets (issue 5 items 5–7): canonicalization, body states and segment windows on a sit and a
+// Datasets: canonicalization, body states and segment windows on a sit and a
 // walk clip, scene pairing fit, build determinism, bad input.
 #define BOOST_TEST_MODULE dataset
 #include <boost/test/unit_test.hpp>

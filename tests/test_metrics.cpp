@@ -1,4 +1,4 @@
-// Metrics (issue 8): every metric on a constructed case with a known answer.
+// Metrics: every metric on a constructed case with a known answer.
 #define BOOST_TEST_MODULE metrics
 #include <boost/test/unit_test.hpp>
 

@@ -1,4 +1,4 @@
-// Motion exports (issue 7 scope 4): motion JSON round trip, AMASS-style .npz read back with our
+// Motion exports: motion JSON round trip, AMASS-style .npz read back with our
 // npz reader, BVH read back with our BVH reader (joint positions), GLB of scene + body + sub-goal
 // bodies through the Khronos validator; atomic writes and NaN rejection.
 #define BOOST_TEST_MODULE motion_export

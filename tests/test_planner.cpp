@@ -1,4 +1,4 @@
-// Planner (issue 7 scope 3): routes around obstacles on the walkable map, unreachable and
+// Planner: routes around obstacles on the walkable map, unreachable and
 // blocked endpoints, sub-goal spacing and headings, sit targets on seat affordances, determinism.
 #define BOOST_TEST_MODULE planner
 #include <boost/test/unit_test.hpp>

@@ -1,4 +1,4 @@
-// SceneSDF against brute-force exact signed distance (issue 3 acceptance).
+// SceneSDF against brute-force exact signed distance.
 #define BOOST_TEST_MODULE scene_sdf
 #include <boost/test/unit_test.hpp>
 

@@ -1,4 +1,4 @@
-# libFuzzer targets (issue 12): one tests/fuzz/fuzz_<reader>.cpp each, built with
+# libFuzzer targets: one tests/fuzz/fuzz_<reader>.cpp each, built with
 # -fsanitize=fuzzer,address,undefined when LONGMOTION_FUZZ=ON (clang++). Seed corpora are made by
 # our own writers at build time: the fuzz_seeds target runs make_seeds into <build>/fuzz-seeds/<reader>/.
 # scripts/fuzz.sh runs them (CI: a few seconds each; locally: -max_total_time=600).
