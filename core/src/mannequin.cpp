@@ -26,7 +26,7 @@ std::array<Vec3, kJoints> buildReferenceJoints() {
   std::array<Vec3, kJoints> J;
   auto at = [&](int j, int parent, float x, float y, float z) { J[j] = J[parent] + Vec3(x, y, z); };
   J[0] = Vec3(0, 0.95f, 0);
-  // body joints: symmetrized SMPL-X neutral bone vectors (body-reference §6.1), +x = left
+  // body joints: symmetrized SMPL-X neutral bone vectors, +x = left
   for (int s = 0; s < 2; ++s) {
     const float m = s == 0 ? 1.f : -1.f;
     const int hip = 1 + s, knee = 4 + s, ankle = 7 + s, foot = 10 + s;

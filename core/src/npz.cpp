@@ -1,4 +1,4 @@
-// NumPy .npy parsing and .npz (zip) reading (body-reference §1.6).
+// NumPy .npy parsing and .npz (zip) reading.
 //
 // Zip: the end-of-central-directory record is found by scanning back from the end (it may be
 // followed by a comment); a ZIP64 locator right before it leads to the ZIP64 EOCD. Members are

@@ -1,4 +1,4 @@
-// SMPL-X .npz → BodyModel (body-reference §1.4–1.6). See smplx_loader.h.
+// SMPL-X .npz → BodyModel. See smplx_loader.h.
 //
 // Member layout of an SMPL-X model file (numpy arrays; dtype float32/float64 or integer):
 //   v_template (V,3); f (F,3); shapedirs (V,3,B) with B ≥ 10 (300 shape + 100 expression in

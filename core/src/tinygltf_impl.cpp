@@ -1,5 +1,5 @@
 // The one translation unit that holds the tinygltf 2.7 implementation, for the native and the
-// WebAssembly build alike (toolchain.md §2, P7). Everyone else only includes <tiny_gltf.h>.
+// WebAssembly build alike. Everyone else only includes <tiny_gltf.h>.
 // No image decoding/encoding (no stb); no file system under Emscripten (GLBs go through memory).
 #include <fstream>  // P7: TINYGLTF_NO_FS alone leaves std::ofstream incomplete
 

@@ -12,7 +12,7 @@
 //
 // Parameters: t (3), r (6D, global orientation), 21 body-joint rotations (6D each,
 // joints 1..21 in SMPL-X order), hand PCA h (12 left + 12 right), β (10). Jaw and eyes stay at
-// identity. A hand joint's local rotation is exp(mean + Σ h_k basis_k) per SMPL-X (§1.5).
+// identity. A hand joint's local rotation is exp(mean + Σ h_k basis_k) per SMPL-X.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
@@ -25,7 +25,7 @@
 
 namespace lm {
 
-constexpr int kJoints = 55;      ///< SMPL-X joints (body-reference §1.3)
+constexpr int kJoints = 55;      ///< SMPL-X joints
 constexpr int kBodyJoints = 21;  ///< joints 1..21, the ones the pose prior models
 constexpr int kBetas = 10;       ///< shape components kept
 constexpr int kHandPca = 12;     ///< PCA coefficients per hand (Wang et al.)

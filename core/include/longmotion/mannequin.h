@@ -18,7 +18,7 @@
 namespace lm {
 
 /// The reference rest skeleton (β = 0) the mannequin is built on: symmetrized SMPL-X neutral
-/// bone vectors (body-reference §6.1) for the 22 body joints, plus our own finger, jaw and eye
+/// bone vectors for the 22 body joints, plus our own finger, jaw and eye
 /// offsets. Metres, floor at y = 0.
 const std::array<Vec3, kJoints>& mannequinReferenceJoints();
 

@@ -1,4 +1,4 @@
-// longmotion — NumPy .npy / .npz reading (body-reference §1.6) and raw DEFLATE decoding.
+// longmotion — NumPy .npy / .npz reading and raw DEFLATE decoding.
 //
 // Own inflate (RFC 1951) instead of zlib because the WebAssembly build has no zlib
 // (Debian's emscripten cache is frozen and offline); the native tests cross-check it with zlib.
