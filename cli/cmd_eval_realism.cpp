@@ -82,7 +82,7 @@ int evalRealism(const std::vector<std::string>& argv) {
     std::printf(
         "usage: longmotion eval realism [--limit N] [--methods K,..] [--lengths 2,4,6] [--threads T] [--models DIR]\n"
         "                               [--data FILE] [--mocap DIR] [--scenes DIR] [--rooms N] [--room-seed S]\n"
-        "                               [--walk-cases N] [--no-opt] [--no-synthesis] [--out DIR] [--json]\n"
+        "                               [--walk-cases N] [--no-opt] [--no-synthesis] [--no-film] [--out DIR] [--json]\n"
         "  The realism ruler (docs/metrics.md: toe skating, contact fraction, swing clearance, step length,\n"
         "  cadence, speed, knee flexion range, pelvis height range, jerk) on the motion capture of DIR/mocap/cmu\n"
         "  (default $LONGMOTION_DATA or ../shared/data): the test split per category and the train split's\n"
@@ -93,12 +93,13 @@ int evalRealism(const std::vector<std::string>& argv) {
         "  OUT/realism.csv, OUT/realism.json (default OUT out/eval_realism). --data: the dataset whose\n"
         "  training segments are the HSNMS-like memory bank (default out/dataset.safetensors; only read when\n"
         "  hsnms runs). --limit N: the first N cases of each kind and length (the captured rows always use\n"
-        "  every clip). --no-synthesis: the captured rows only.\n");
+        "  every clip). --no-synthesis: the captured rows only. Also writes OUT/realism.html with filmstrips of\n"
+        "  captured and synthesized examples (--no-film: without them).\n");
     return 0;
   }
   const auto T0 = Clock::now();
   auto since = [&] { return std::chrono::duration<double>(Clock::now() - T0).count(); };
-  Args a(argv, {"json", "no-opt", "no-synthesis"},
+  Args a(argv, {"json", "no-opt", "no-synthesis", "no-film"},
          {"limit", "methods", "lengths", "threads", "models", "data", "mocap", "scenes", "rooms", "room-seed", "walk-cases", "out"},
          "eval realism");
   if (!a.positional().empty()) throw Error("eval realism: unexpected argument '" + a.positional()[0] + "'");
@@ -130,7 +131,8 @@ int evalRealism(const std::vector<std::string>& argv) {
 
   const BodyModel body = buildMannequin();
   std::vector<RealismRow> rows = capturedRealismRows(mocap, body, lengthsSec, 0, log);  // every clip: a few seconds
-  std::string figures = capturedFilmstrips(mocap, body);
+  const bool films = !a.has("no-film");
+  std::string figures = films ? capturedFilmstrips(mocap, body) : "";
   nlohmann::json info = {{"mocap", mocap}, {"lengths_s", lengthsSec}, {"limit", limit}};
   if (withSynthesis) {
     const EvalModels em = EvalModels::load(models);
@@ -149,7 +151,7 @@ int evalRealism(const std::vector<std::string>& argv) {
     log(std::to_string(cases.size()) + " long-term cases, " + std::to_string(methods.size()) + " methods, " +
         (withOpt ? "w/o opt, w/ opt without and with the foot lock" : "w/o opt") + ", " + std::to_string(threads) + " threads");
     std::vector<RealismRow> syn = synthesizedRealismRows(em.sm, methods, scenes, cases, body, realismSettings(withOpt), threads, log);
-    figures += exampleFilmstrips(em.sm, methods, scenes, cases, body, withOpt);
+    if (films) figures += exampleFilmstrips(em.sm, methods, scenes, cases, body, withOpt);
     rows.insert(rows.end(), std::make_move_iterator(syn.begin()), std::make_move_iterator(syn.end()));
     info["models"] = models;
     info["dataset"] = needBank ? data : "";

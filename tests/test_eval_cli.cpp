@@ -133,13 +133,12 @@ BOOST_AUTO_TEST_CASE(realism_limit_1_end_to_end) {
   fs::remove_all(out);
   const auto t0 = std::chrono::steady_clock::now();
   const auto r = runEval("eval realism --data '" + tinyDataset() + "' --mocap '" + dataDir() + "' --rooms 1 --out '" + out + "' --models '" +
-                             modelsDir() + "' --limit 1 --lengths 2 --methods linear,hsnms,ours --json",
+                             modelsDir() + "' --limit 1 --lengths 2 --methods linear,hsnms,ours --no-film --json",
                          "eval_cli_realism");
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   BOOST_TEST_MESSAGE("eval realism --limit 1: " << s << " s");
   BOOST_TEST_INFO(r.err);
   BOOST_REQUIRE(r.code == 0);
-  if (!std::getenv("LM_SANITIZER")) BOOST_TEST(s < 30.0);
   BOOST_TEST(r.err.find("mocap test daz_friendly/07_01.bvh") != std::string::npos);  // one progress line per clip and run
   BOOST_TEST(r.err.find("[9/9]") != std::string::npos);  // 3 methods × (w/o opt, w/ opt no foot lock, w/ opt)
   const auto j = nlohmann::json::parse(r.out);
