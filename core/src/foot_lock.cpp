@@ -175,6 +175,12 @@ FootLockReport footLock(const BodyModel& model, Motion& motion, const FootLockOp
     }
   }
 
+  // No sole ends below the floor, whatever the labels said (the motion's first and last frames
+  // after a run, a swing that dips): the vertical part is at least what lifts the lowest sole
+  // vertex onto the floor.
+  for (int k = 0; k < 2; ++k)
+    for (int f = 0; f < F; ++f) D[k][size_t(f)].y() = std::max(D[k][size_t(f)].y(), o.floorY - lowSole[k][size_t(f)]);
+
   // Pelvis drop: where a displaced ankle lies beyond the leg's reach, the pelvis comes down just
   // enough (both feet; widened by ±3 frames and averaged over 7 so it eases in and out).
   std::vector<float> drop(static_cast<size_t>(F), 0.f);

@@ -14,7 +14,9 @@
 //     × step length) × sin(π s), s ∈ [0, 1] the swing phase (captured swing feet rise 8–10 cm at
 //     mid-swing; the training walks' median toe clearance is 0.10 m; a foot that shuffles in place
 //     barely lifts);
-//   before the first / after the last run D is that run's boundary value.
+//   before the first / after the last run D is that run's boundary value;
+//   in every frame the foot comes up at least far enough that its lowest sole vertex is not below
+//   the floor.
 // The spine, arms and head keep their rotations; the pelvis only comes down where a leg cannot
 // otherwise reach its foot (pelvisDrop). Deterministic; elementary functions from
 // portable_math.h (same bits natively and in WebAssembly).
