@@ -82,7 +82,8 @@ int evalRealism(const std::vector<std::string>& argv) {
     std::printf(
         "usage: longmotion eval realism [--limit N] [--methods K,..] [--lengths 2,4,6] [--threads T] [--models DIR]\n"
         "                               [--data FILE] [--mocap DIR] [--scenes DIR] [--rooms N] [--room-seed S]\n"
-        "                               [--walk-cases N] [--no-opt] [--no-synthesis] [--no-film] [--out DIR] [--json]\n"
+        "                               [--walk-cases N] [--no-opt] [--no-synthesis] [--no-film] [--fid-stride S] [--fid-clips N]\n"
+        "                               [--out DIR] [--json]\n"
         "  The realism ruler (docs/metrics.md: toe skating, contact fraction, swing clearance, step length,\n"
         "  cadence, speed, knee flexion range, pelvis height range, jerk) on the motion capture of DIR/mocap/cmu\n"
         "  (default $LONGMOTION_DATA or ../shared/data): the test split per category and the train split's\n"
@@ -94,13 +95,16 @@ int evalRealism(const std::vector<std::string>& argv) {
         "  training segments are the HSNMS-like memory bank (default out/dataset.safetensors; only read when\n"
         "  hsnms runs). --limit N: the first N cases of each kind and length (the captured rows always use\n"
         "  every clip). --no-synthesis: the captured rows only. Also writes OUT/realism.html with filmstrips of\n"
-        "  captured and synthesized examples (--no-film: without them).\n");
+        "  captured and synthesized examples (--no-film: without them). The learned realism distance uses 2-s\n"
+        "  windows every S frames (--fid-stride, default 5) and, with --fid-clips N, only the first N clips of\n"
+        "  each split for its references (quick checks).\n");
     return 0;
   }
   const auto T0 = Clock::now();
   auto since = [&] { return std::chrono::duration<double>(Clock::now() - T0).count(); };
   Args a(argv, {"json", "no-opt", "no-synthesis", "no-film"},
-         {"limit", "methods", "lengths", "threads", "models", "data", "mocap", "scenes", "rooms", "room-seed", "walk-cases", "out"},
+         {"limit", "methods", "lengths", "threads", "models", "data", "mocap", "scenes", "rooms", "room-seed", "walk-cases", "out",
+          "fid-stride", "fid-clips"},
          "eval realism");
   if (!a.positional().empty()) throw Error("eval realism: unexpected argument '" + a.positional()[0] + "'");
   const std::string data = a.get("data", "out/dataset.safetensors");
@@ -171,15 +175,16 @@ int evalRealism(const std::vector<std::string>& argv) {
     std::map<std::string, std::string> category;
     for (const MocapClipInfo& c : listMocap(mocap)) category[c.file] = c.category;
     std::map<std::string, std::vector<std::vector<Points>>> train, test;
-    for (auto& c : capturedJoints(mocap, Split::Train, body, false)) train[category[c.file]].push_back(std::move(c.joints));
-    for (auto& c : capturedJoints(mocap, Split::Test, body, false)) test[category[c.file]].push_back(std::move(c.joints));
+    const int fidStride = a.integer("fid-stride", kRealismDefaultStride, 1, 600), fidClips = a.integer("fid-clips", 0, 0, 100000);
+    for (auto& c : capturedJoints(mocap, Split::Train, body, false, fidClips)) train[category[c.file]].push_back(std::move(c.joints));
+    for (auto& c : capturedJoints(mocap, Split::Test, body, false, fidClips)) test[category[c.file]].push_back(std::move(c.joints));
     std::map<std::string, RealismFidReference> refs;
     for (const auto& [cat, clips] : test) {
       RealismFidReference r;
-      r.test = realismFeatures(enc, clips, 30.f);
+      r.test = realismFeatures(enc, clips, 30.f, 0.f, fidStride);
       const auto tr = train.find(cat);
       if (tr != train.end() && r.test.rows() >= 2) {
-        const Eigen::MatrixXd f = realismFeatures(enc, tr->second, 30.f);
+        const Eigen::MatrixXd f = realismFeatures(enc, tr->second, 30.f, 0.f, fidStride);
         r.trainWindows = int(f.rows());
         if (f.rows() >= 2) r.floor = frechetDistance(f, r.test);
       }
@@ -188,7 +193,7 @@ int evalRealism(const std::vector<std::string>& argv) {
           std::to_string(r.trainWindows) + " train windows) " + std::to_string(r.floor));
       refs[cat] = std::move(r);
     }
-    addRealismFid(t, enc, refs);
+    addRealismFid(t, enc, refs, fidStride);
   } else {
     log("no " + encoderFile + ": the realism FID column is left out");
   }

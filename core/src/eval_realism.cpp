@@ -329,11 +329,12 @@ RealismTable makeRealismTable(std::vector<RealismRow> rows) {
   return t;
 }
 
-void addRealismFid(RealismTable& t, const RealismEncoder& encoder, const std::map<std::string, RealismFidReference>& byGroup) {
+void addRealismFid(RealismTable& t, const RealismEncoder& encoder, const std::map<std::string, RealismFidReference>& byGroup,
+                   int stride) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (RealismRow& r : t.rows) {
     const auto it = byGroup.find(r.group);
-    const Eigen::MatrixXd f = realismFeatures(encoder, r.joints, 30.f);
+    const Eigen::MatrixXd f = realismFeatures(encoder, r.joints, 30.f, 0.f, stride);
     const bool ok = it != byGroup.end() && f.rows() >= 2 && it->second.test.rows() >= 2;
     const double d = ok ? frechetDistance(f, it->second.test) : nan;
     r.extra["realism_fid"] = d;

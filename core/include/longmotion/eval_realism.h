@@ -102,11 +102,12 @@ struct RealismFidReference {
   int trainWindows = 0;
 };
 /// The learned realism distance of every row whose group has a reference: extra["realism_fid"] =
-/// frechetDistance of the encoder's features of the row's 2-s windows (stride 5) against its
+/// frechetDistance of the encoder's features of the row's 2-s windows (every `stride` frames) against its
 /// group's reference, extra["fid_x_floor"] = that / the group's floor. Walk rows are read against
 /// captured walks, sit rows against captured sits: the test split as a whole mixes jumps and
 /// exercise, against which a slow shuffle scores better than a captured walk. Rows with fewer
 /// than 2 windows or without a reference get NaN.
-void addRealismFid(RealismTable& t, const RealismEncoder& encoder, const std::map<std::string, RealismFidReference>& byGroup);
+void addRealismFid(RealismTable& t, const RealismEncoder& encoder, const std::map<std::string, RealismFidReference>& byGroup,
+                   int stride = 5);
 
 }  // namespace lm
