@@ -31,13 +31,7 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 
-std::string fmt(double v, int prec) {
-  if (!std::isfinite(v)) return "–";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
-std::string pm(double m, double s, int prec) { return std::isfinite(m) ? fmt(m, prec) + " ± " + fmt(s, prec) : "–"; }
+std::string pm(double m, double s, int prec) { return std::isfinite(m) ? formatFixed(m, prec) + " ± " + formatFixed(s, prec) : "–"; }
 
 // ------------------------------------------------------------------ tables
 
@@ -113,8 +107,8 @@ std::string svgBars(const std::string& title, const std::string& unit, const std
        std::to_string(int(T + plotH)) + "' stroke='black'/>";
   for (int k = 0; k <= 4; ++k) {
     const double v = vmax * k / 4, y = T + plotH - plotH * k / 4;
-    s += "<text x='" + std::to_string(L - 4) + "' y='" + fmt(y + 4, 1) + "' text-anchor='end'>" + fmt(v, vmax < 1 ? 3 : 2) + "</text>";
-    s += "<line x1='" + std::to_string(L) + "' y1='" + fmt(y, 1) + "' x2='" + std::to_string(W - R) + "' y2='" + fmt(y, 1) +
+    s += "<text x='" + std::to_string(L - 4) + "' y='" + formatFixed(y + 4, 1) + "' text-anchor='end'>" + formatFixed(v, vmax < 1 ? 3 : 2) + "</text>";
+    s += "<line x1='" + std::to_string(L) + "' y1='" + formatFixed(y, 1) + "' x2='" + std::to_string(W - R) + "' y2='" + formatFixed(y, 1) +
          "' stroke='#ddd'/>";
   }
   const double gw = plotW / std::max<size_t>(1, groups.size());
@@ -124,11 +118,11 @@ std::string svgBars(const std::string& title, const std::string& unit, const std
       const double v = values[g][k];
       if (!std::isfinite(v)) continue;
       const double h = plotH * v / vmax, x = L + g * gw + gw * 0.1 + k * bw;
-      s += "<rect x='" + fmt(x, 1) + "' y='" + fmt(T + plotH - h, 1) + "' width='" + fmt(bw - 1, 1) + "' height='" + fmt(h, 1) +
-           "' fill='" + colors[k % 4] + "'><title>" + htmlEscape(groups[g] + ", " + series[k] + ": " + fmt(v, 4)) + "</title></rect>";
+      s += "<rect x='" + formatFixed(x, 1) + "' y='" + formatFixed(T + plotH - h, 1) + "' width='" + formatFixed(bw - 1, 1) + "' height='" + formatFixed(h, 1) +
+           "' fill='" + colors[k % 4] + "'><title>" + htmlEscape(groups[g] + ", " + series[k] + ": " + formatFixed(v, 4)) + "</title></rect>";
     }
     const double cx = L + g * gw + gw / 2, cy = T + plotH + 8;
-    s += "<text transform='translate(" + fmt(cx, 1) + "," + fmt(cy, 1) + ") rotate(35)' text-anchor='start'>" + htmlEscape(groups[g]) +
+    s += "<text transform='translate(" + formatFixed(cx, 1) + "," + formatFixed(cy, 1) + ") rotate(35)' text-anchor='start'>" + htmlEscape(groups[g]) +
          "</text>";
   }
   for (size_t k = 0; k < series.size(); ++k)
@@ -236,7 +230,7 @@ int evalAll(const std::vector<std::string>& argv) {
   const bool withOpt = !a.has("no-opt"), withRecon = !a.has("no-recon");
   std::vector<int> lengths;
   for (float v : a.has("lengths") ? a.floats("lengths", 3) : std::vector<float>{2, 4, 6}) {
-    if (v != 2 && v != 4 && v != 6) throw Error("--lengths: expected seconds among 2, 4, 6, got " + fmt(v, 1));
+    if (v != 2 && v != 4 && v != 6) throw Error("--lengths: expected seconds among 2, 4, 6, got " + formatFixed(v, 1));
     lengths.push_back(int(v) / 2);
   }
   const std::vector<std::string> methodKeys = a.has("methods") ? parseEvalMethodKeys(a.get("methods")) : std::vector<std::string>{};
@@ -345,8 +339,8 @@ int evalAll(const std::vector<std::string>& argv) {
       }
       finishRecon(rm);
       reconV2v[m.name] = v2v.mean();
-      t1.rows.push_back({m.name, m.scene ? "✓" : "×", fmt(rm.l1t, 2), fmt(rm.l1r, 2), fmt(rm.l1p, 2), fmt(rm.mpjpeMm, 1),
-                         fmt(rm.mpvpeMm, 1), fmt(v2v.mean(), 2)});
+      t1.rows.push_back({m.name, m.scene ? "✓" : "×", formatFixed(rm.l1t, 2), formatFixed(rm.l1r, 2), formatFixed(rm.l1p, 2), formatFixed(rm.mpjpeMm, 1),
+                         formatFixed(rm.mpvpeMm, 1), formatFixed(v2v.mean(), 2)});
       J["recon"][m.name] = {{"segments", rm.segments}, {"l1_t_x100", rm.l1t}, {"l1_r_x100", rm.l1r}, {"l1_p_x100", rm.l1p},
                             {"mpjpe_mm", rm.mpjpeMm}, {"mpvpe_mm", rm.mpvpeMm}, {"neighbour_v2v_cm", v2v.mean()}};
       log("table 1: %-38s MPJPE %6.1f mm  v2v %5.2f cm  (%.1f s)", m.name.c_str(), rm.mpjpeMm, v2v.mean(), since(t0));
@@ -493,8 +487,8 @@ int evalAll(const std::vector<std::string>& argv) {
     for (int m = 0; m < int(lms.size()); ++m) {
       const Agg& r = agg[{m, o, "rooms"}];
       const Agg& g = agg[{m, o, "generated"}];
-      t2.rows.push_back({label(m, o), lms[size_t(m)].scene ? "✓" : "×", fmt(r.nc.mean(), 2), fmt(g.nc.mean(), 2), fmt(r.ct.mean(), 2),
-                         fmt(g.ct.mean(), 2)});
+      t2.rows.push_back({label(m, o), lms[size_t(m)].scene ? "✓" : "×", formatFixed(r.nc.mean(), 2), formatFixed(g.nc.mean(), 2), formatFixed(r.ct.mean(), 2),
+                         formatFixed(g.ct.mean(), 2)});
     }
   Table t3{"table3", "Table 3 — long-term motion of 2, 4 and 6 seconds, automatic scores (mean ± sd over runs)",
            "In place of the paper's human study: per length, non-collision (%), contact (%), penetration mean (Σ|SDF<0| per frame, m), "
@@ -514,7 +508,7 @@ int evalAll(const std::vector<std::string>& argv) {
         row.push_back(pm(x.sk.mean(), x.sk.sd(), 3));
         row.push_back(pm(x.jk.mean(), x.jk.sd(), 1));
         row.push_back(pm(x.gl.mean(), x.gl.sd(), 2));
-        row.push_back(x.sit.n ? fmt(x.sit.mean(), 0) + " (" + std::to_string(x.sit.n) + ")" : "–");
+        row.push_back(x.sit.n ? formatFixed(x.sit.mean(), 0) + " (" + std::to_string(x.sit.n) + ")" : "–");
       }
       t3.rows.push_back(row);
     }
@@ -529,8 +523,8 @@ int evalAll(const std::vector<std::string>& argv) {
                                                   {"ours", "Ours w/o opt (RouteNet(t+r)+PoseNet)"}};
   for (int m = 0; m < int(lms.size()); ++m) {
     const auto it = reconV2v.find(reconName[lms[size_t(m)].key]);
-    t4.rows.push_back({lms[size_t(m)].name, withOpt ? fmt(agg[{m, 1, "all"}].v2v.mean(), 2) : "–", fmt(agg[{m, 0, "all"}].v2v.mean(), 2),
-                       it == reconV2v.end() ? "–" : fmt(it->second, 2)});
+    t4.rows.push_back({lms[size_t(m)].name, withOpt ? formatFixed(agg[{m, 1, "all"}].v2v.mean(), 2) : "–", formatFixed(agg[{m, 0, "all"}].v2v.mean(), 2),
+                       it == reconV2v.end() ? "–" : formatFixed(it->second, 2)});
   }
   Table td{"diversity", "Diversity — APD over " + std::to_string(apdSeeds) + " seeds (m, w/o opt)",
            std::to_string(apdCaseIdx.size()) + " walk cases; per case the mean over seed pairs of the mean per-joint distance (22 body "
@@ -548,7 +542,7 @@ int evalAll(const std::vector<std::string>& argv) {
         }
       if (samples.size() >= 2) s.add(apdM(samples));
     }
-    td.rows.push_back({lms[size_t(m)].name, fmt(s.mean(), 3), fmt(s.sd(), 3)});
+    td.rows.push_back({lms[size_t(m)].name, formatFixed(s.mean(), 3), formatFixed(s.sd(), 3)});
   }
   Table tall{"summary", "All metrics, all long-term runs (mean)", "Failed runs are counted in the last column and left out of the means.",
              {"method", "non-coll %", "contact %", "pen. mean", "pen. max", "skate m/s", "jerk m/s³", "goal m", "sit %", "v2v cm", "s/run",
@@ -557,9 +551,9 @@ int evalAll(const std::vector<std::string>& argv) {
   for (int o = 0; o < nOpt; ++o)
     for (int m = 0; m < int(lms.size()); ++m) {
       const Agg& x = agg[{m, o, "all"}];
-      tall.rows.push_back({label(m, o), fmt(x.nc.mean(), 2), fmt(x.ct.mean(), 2), fmt(x.pm.mean(), 3), fmt(x.px.mean(), 3),
-                           fmt(x.sk.mean(), 3), fmt(x.jk.mean(), 1), fmt(x.gl.mean(), 3), x.sit.n ? fmt(x.sit.mean(), 0) : "–",
-                           fmt(x.v2v.mean(), 2), fmt(x.sec.mean(), 1), std::to_string(x.failed)});
+      tall.rows.push_back({label(m, o), formatFixed(x.nc.mean(), 2), formatFixed(x.ct.mean(), 2), formatFixed(x.pm.mean(), 3), formatFixed(x.px.mean(), 3),
+                           formatFixed(x.sk.mean(), 3), formatFixed(x.jk.mean(), 1), formatFixed(x.gl.mean(), 3), x.sit.n ? formatFixed(x.sit.mean(), 0) : "–",
+                           formatFixed(x.v2v.mean(), 2), formatFixed(x.sec.mean(), 1), std::to_string(x.failed)});
     }
   // Acceptance check: ours w/ opt against every other method/opt row on non-collision,
   // contact, foot skating (all runs) and MPJPE (Table 1, w/o opt: the test split has no mesh scene).
@@ -592,10 +586,10 @@ int evalAll(const std::vector<std::string>& argv) {
             if (!std::isfinite(bestV) || (c.higher ? v > bestV : v < bestV)) bestV = v, bestName = label(m, o);
             const double se = std::sqrt(so.sd() * so.sd() / so.n + sb.sd() * sb.sd() / sb.n);
             const double better = c.higher ? v - so.mean() : so.mean() - v;  // > 0: the other is better
-            if (better > 2 * se + 1e-12) beaten = true, worse += (worse.empty() ? "" : "; ") + label(m, o) + " (" + fmt(v, 3) + ")";
+            if (better > 2 * se + 1e-12) beaten = true, worse += (worse.empty() ? "" : "; ") + label(m, o) + " (" + formatFixed(v, 3) + ")";
           }
         const bool best = std::isfinite(bestV) && (c.higher ? so.mean() >= bestV : so.mean() <= bestV);
-        tacc.rows.push_back({c.name, fmt(so.mean(), 3), bestName, fmt(bestV, 3), best ? "best" : beaten ? "worse (beyond noise)" : "within noise",
+        tacc.rows.push_back({c.name, formatFixed(so.mean(), 3), bestName, formatFixed(bestV, 3), best ? "best" : beaten ? "worse (beyond noise)" : "within noise",
                              worse.empty() ? "–" : worse});
       }
     if (withRecon && J.contains("recon")) {
@@ -608,9 +602,9 @@ int evalAll(const std::vector<std::string>& argv) {
           if (it.key() == on) continue;
           const double v = it.value()["mpjpe_mm"].get<double>();
           if (!std::isfinite(bestV) || v < bestV) bestV = v, bestName = it.key();
-          if (v < vo) worse += (worse.empty() ? "" : "; ") + it.key() + " (" + fmt(v, 1) + ")";
+          if (v < vo) worse += (worse.empty() ? "" : "; ") + it.key() + " (" + formatFixed(v, 1) + ")";
         }
-        tacc.rows.push_back({"MPJPE mm (test split)", fmt(vo, 1), bestName, fmt(bestV, 1), worse.empty() ? "best" : "worse", worse.empty() ? "–" : worse});
+        tacc.rows.push_back({"MPJPE mm (test split)", formatFixed(vo, 1), bestName, formatFixed(bestV, 1), worse.empty() ? "best" : "worse", worse.empty() ? "–" : worse});
       }
     }
   }

@@ -22,12 +22,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-std::string fmt(double v, int prec) {
-  if (!std::isfinite(v)) return "–";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
 
 std::string num(double v) {
   if (!std::isfinite(v)) return "";
@@ -103,16 +97,16 @@ std::string RealismTable::markdown() const {
   s += "\n";
   for (const RealismRow& r : rows) {
     const RealismRatios q = realismRatios(*this, r);
-    s += "| " + r.name + " | " + std::to_string(r.gait.motions) + " | " + fmt(r.gait.seconds, 0) + " |";
+    s += "| " + r.name + " | " + std::to_string(r.gait.motions) + " | " + formatFixed(r.gait.seconds, 0) + " |";
     for (const Col& c : kCols) {
       const std::string k = c.key;
       const double v = r.gait.mean(k);
-      s += " " + (k == "contact_fraction" ? fmt(100 * v, c.prec) : fmt(v, c.prec)) + " |";
-      if (k == "foot_skate_toe_mps") s += " " + fmt(q.skate, 2) + " |";
-      if (k == "contact_fraction") s += " " + (std::isfinite(q.contactPts) ? (q.contactPts >= 0 ? "+" : "") + fmt(q.contactPts, 1) : "–") + " |";
-      if (k == "swing_clearance_m") s += " " + fmt(q.clearance, 2) + " |";
+      s += " " + (k == "contact_fraction" ? formatFixed(100 * v, c.prec) : formatFixed(v, c.prec)) + " |";
+      if (k == "foot_skate_toe_mps") s += " " + formatFixed(q.skate, 2) + " |";
+      if (k == "contact_fraction") s += " " + (std::isfinite(q.contactPts) ? (q.contactPts >= 0 ? "+" : "") + formatFixed(q.contactPts, 1) : "–") + " |";
+      if (k == "swing_clearance_m") s += " " + formatFixed(q.clearance, 2) + " |";
     }
-    for (const auto& k : ex) s += " " + fmt(extraOf(r, k), 3) + " |";
+    for (const auto& k : ex) s += " " + formatFixed(extraOf(r, k), 3) + " |";
     s += " " + (r.source == "synthesis" ? std::to_string(r.failed) : std::string("–")) + " |\n";
   }
   return s;
@@ -213,8 +207,8 @@ std::vector<RealismRow> capturedRealismRows(const std::string& dataDir, const Bo
         }
         if (pieces > 0) ++g.row.clips;
         if (progress)
-          progress("mocap " + g.row.split + " " + c->file + " (" + c->category + ", " + fmt(m.seconds(), 1) + " s): " +
-                   std::to_string(pieces) + " pieces (" + fmt(since(t0), 2) + " s)");
+          progress("mocap " + g.row.split + " " + c->file + " (" + c->category + ", " + formatFixed(m.seconds(), 1) + " s): " +
+                   std::to_string(pieces) + " pieces (" + formatFixed(since(t0), 2) + " s)");
       } catch (const Error& e) {
         if (progress) progress("mocap " + c->file + ": FAILED: " + e.what());
       }
@@ -281,8 +275,8 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
       if (j.ok)
         std::snprintf(b, sizeof b, "[%d/%zu] %s | %s %s: toe skate %.3f contact %.2f clearance %s step %s cadence %s (%.1f s)", k,
                       jobs.size(), c.label.c_str(), methods[size_t(j.m)].name.c_str(), settings[size_t(j.opt)].label.c_str(), j.g.footSkateToeMps,
-                      j.g.contactFraction, fmt(j.g.swingClearanceM, 3).c_str(), fmt(j.g.stepLengthM, 2).c_str(),
-                      fmt(j.g.cadenceSpm, 0).c_str(), since(t0));
+                      j.g.contactFraction, formatFixed(j.g.swingClearanceM, 3).c_str(), formatFixed(j.g.stepLengthM, 2).c_str(),
+                      formatFixed(j.g.cadenceSpm, 0).c_str(), since(t0));
       else
         std::snprintf(b, sizeof b, "[%d/%zu] %s | %s %s: FAILED: %s", k, jobs.size(), c.label.c_str(), methods[size_t(j.m)].name.c_str(),
                       settings[size_t(j.opt)].label.c_str(), error.c_str());

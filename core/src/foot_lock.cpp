@@ -188,9 +188,9 @@ FootLockReport footLock(const BodyModel& model, Motion& motion, const FootLockOp
     std::vector<float> need(static_cast<size_t>(F), 0.f);
     for (int f = 0; f < F; ++f) {
       if (D[0][size_t(f)].squaredNorm() < 1e-12f && D[1][size_t(f)].squaredNorm() < 1e-12f) continue;
-      bodyForward(model, motion.frames[size_t(f)], ws, ForwardOptions{false});
+      const Points& J = joints[size_t(f)];  // the input motion's, posed above
       for (int k = 0; k < 2; ++k) {
-        const Vec3 a = ws.joints.row(kHip[k]).transpose(), b = ws.joints.row(kKnee[k]).transpose(), c = ws.joints.row(kAnkle[k]).transpose();
+        const Vec3 a = J.row(kHip[k]).transpose(), b = J.row(kKnee[k]).transpose(), c = J.row(kAnkle[k]).transpose();
         const float reach = o.maxReach * ((b - a).norm() + (c - b).norm()) - 1e-3f;
         const Vec3 q = c + D[k][size_t(f)] - a;  // target relative to the hip
         const float h2 = q.x() * q.x() + q.z() * q.z();

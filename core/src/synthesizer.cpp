@@ -331,7 +331,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   const auto& soles2 = body.contactParts.at("right_foot_sole");
   const auto& glute = body.contactParts.at("gluteus");
   const float floorY = ps.sdf.floorY();
-  const FootRest rest2 = footRest(body, rq.beta, ws);
+  const FootRest footRestHeights = footRest(body, rq.beta, ws);
   std::vector<BodyVec> goalBodies(static_cast<size_t>(N));
   for (int i = 0; i < N; ++i) {
     const bool seatedGoal = sit && i == N - 1;
@@ -372,7 +372,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
         score += (standing ? 1.0 : 0.0) + 5.0 * std::abs(soleMin + dy - floorY);
         const float py = ws.joints(0, 1);
         for (int k = 0; k < 2; ++k) {
-          score += 5.0 * (std::abs(ws.joints(7 + k, 1) + dy - floorY - rest2.heel) + std::abs(ws.joints(10 + k, 1) + dy - floorY - rest2.toe));
+          score += 5.0 * (std::abs(ws.joints(7 + k, 1) + dy - floorY - footRestHeights.heel) + std::abs(ws.joints(10 + k, 1) + dy - floorY - footRestHeights.toe));
           score += 2.0 * std::max(0.f, ws.joints(20 + k, 1) - py - 0.05f);
         }
       }

@@ -29,4 +29,7 @@ struct Error : std::runtime_error {
 /// Data path: $LONGMOTION_DATA if set, else "../shared/data" (relative to the working dir).
 std::string defaultDataPath();
 
+/// v with `prec` decimals ("%.*f") for report tables; "–" when v is not finite.
+std::string formatFixed(double v, int prec);
+
 }  // namespace lm
