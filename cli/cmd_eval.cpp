@@ -419,6 +419,7 @@ int evalAll(const std::vector<std::string>& argv) {
       SynthesisRequest rq;
       rq.start = c.start, rq.end = c.end, rq.action = c.action, rq.seed = j.seed;
       rq.optimize = j.opt == 1;
+      rq.locomotion = lms[size_t(j.m)].locomotion;
       const auto t0 = Clock::now();
       try {
         const SynthesisResult res = synthesizeWith(sm, sc.ps, body, rq, lms[size_t(j.m)].seg);

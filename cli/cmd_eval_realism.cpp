@@ -54,12 +54,13 @@ std::string exampleFilmstrips(const SynthesisModels& sm, const std::vector<EvalM
     if (!c) continue;
     const EvalScene& sc = scenes[size_t(c->scene)];
     for (const EvalMethod& m : methods) {
-      if (m.key != "ours" && m.key != "hsnms") continue;
+      if (m.key != "ours" && m.key != "ours_mm" && m.key != "hsnms") continue;
       for (const RealismSetting& st : realismSettings(withOpt)) {
         if (m.key == "hsnms" && st.key != "opt") continue;
         SynthesisRequest rq;
         rq.start = c->start, rq.end = c->end, rq.action = c->action, rq.seed = c->seed;
         rq.optimize = st.optimize, rq.footLock = st.footLock;
+        rq.locomotion = m.locomotion;
         try {
           const SynthesisResult res = synthesizeWith(sm, sc.ps, body, rq, m.seg);
           html += figureHtml(c->label + " — " + m.name + " " + st.label,

@@ -150,7 +150,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
         "         [--film FILE.png [--film-frames N]]\n"
-        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--snap M] [--interp] [--json]\n"
+        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--locomotion L] [--snap M] [--interp] [--json]\n"
         "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
@@ -159,12 +159,14 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "  +Y, 0 = facing +Z, 90 = facing +X. Generated rooms use parametric furniture (reproducible\n"
         "  on a fresh clone). --interp replaces the networks by linear interpolation (baseline).\n"
         "  --no-foot-lock skips the last stage (planted feet held, swing feet lifted, leg IK).\n"
+        "  --locomotion matching (default: the route walked with captured walking, motion matching) or\n"
+        "  networks (the paper: sub-goal bodies every 2 s, RouteNet + PoseNet between them).\n"
         "  --snap M: start, via and end points up to M m (default 0.3, 0 = strict) off the walkable area\n"
         "  move to the nearest walkable point (reported as \"snapped\").\n"
         "  Prints a summary, or with --json: frames, seconds, non_collision, contact, penetration_mean,\n"
         "  penetration_max, foot_skate_mps, goal_err_m, sit_success, per-stage timings.\n"
         "  --request FILE.json fills the request from a file ({\"scene\"|\"room\", \"up\", \"scale\", \"start\":[x,z,h?],\n"
-        "  \"end\", \"via\":[[x,z],...], \"action\", \"beta\":[..10], \"seed\", \"candidates\", \"optimize\", \"foot_lock\", \"snap\", \"interp\"});\n"
+        "  \"end\", \"via\":[[x,z],...], \"action\", \"beta\":[..10], \"seed\", \"candidates\", \"optimize\", \"foot_lock\", \"locomotion\", \"snap\", \"interp\"});\n"
         "  flags given as well override the file's values.\n"
         "  --film FILE.png renders a filmstrip: N (default 8, --film-frames) evenly spaced frames of the\n"
         "  body in the scene, each panel labelled with its time.\n");
@@ -172,7 +174,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   }
   Args a(argv, {"json", "no-optimize", "no-foot-lock", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
-          "models", "model", "candidates", "stages", "request", "film", "film-frames", "snap"},
+          "models", "model", "candidates", "stages", "request", "film", "film-frames", "snap", "locomotion"},
          "synthesize");
   // --request FILE.json first; every flag given overrides the file.
   RequestFile rf;
@@ -196,6 +198,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   if (a.has("candidates")) rq.candidates = a.integer("candidates", 6, 1, 64);
   if (a.has("no-optimize")) rq.optimize = false;
   if (a.has("no-foot-lock")) rq.footLock = false;
+  if (a.has("locomotion")) rq.locomotion = parseLocomotion(a.get("locomotion"), "--locomotion");
   if (a.has("snap")) rq.snap = float(a.number("snap", 0.3, 0, 2));
   if (a.has("interp")) rq.useNetworks = false;
   if (a.has("stages")) {
@@ -247,14 +250,15 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
 int demo(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
-        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--film FILE.png [--film-frames N]] [--models DIR] [--json]\n"
+        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--film FILE.png [--film-frames N]] [--models DIR] [--locomotion L] [--json]\n"
         "  The main job: in a fixed generated room (seed 7, parametric furniture) the default body walks\n"
         "  from the door across the room around the furniture and sits on the sofa, with the committed\n"
         "  weights. Writes out/demo.glb (room + animated body + gray sub-goal bodies) and\n"
-        "  out/demo_topview.png (route and path), and prints the summary. --film writes a filmstrip PNG.\n");
+        "  out/demo_topview.png (route and path), and prints the summary. --film writes a filmstrip PNG;\n"
+        "  --locomotion as for synthesize.\n");
     return 0;
   }
-  Args a(argv, {"json"}, {"out", "png", "models", "film", "film-frames"}, "demo");
+  Args a(argv, {"json"}, {"out", "png", "models", "film", "film-frames", "locomotion"}, "demo");
   RoomOptions ro;
   ro.seed = 7;
   const GeneratedRoom room = generateRoom(ro);
@@ -269,6 +273,7 @@ int demo(const std::vector<std::string>& argv) {
   rq.end = Eigen::Vector2f(seat->center.x(), seat->center.z());
   rq.action = EndAction::Sit;
   rq.seed = 1;
+  if (a.has("locomotion")) rq.locomotion = parseLocomotion(a.get("locomotion"), "--locomotion");
   Outputs out;
   out.glb = a.get("out", "out/demo.glb");
   out.png = a.get("png", "out/demo_topview.png");

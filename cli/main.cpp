@@ -25,6 +25,7 @@ int trainPosePrior(const std::vector<std::string>& args);
 int trainNets(const std::string& kind, const std::vector<std::string>& args);
 int trainPack(const std::vector<std::string>& args);
 int trainRealismEncoder(const std::vector<std::string>& args);
+int trainMotionDb(const std::vector<std::string>& args);
 // eval subjects
 int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
@@ -86,6 +87,7 @@ const std::vector<Entry>& trainTable() {
       {"basenet", [](const std::vector<std::string>& a) { return lm::cli::trainNets("base", a); }, "BaseNet: route and pose in one network"},
       {"all", [](const std::vector<std::string>& a) { return lm::cli::trainNets("all", a); }, "every learned stage, both variants, ablations; test evaluation"},
       {"realism-encoder", lm::cli::trainRealismEncoder, "the realism encoder (2-s joint windows -> 64-d feature for eval fid)"},
+      {"motion-db", lm::cli::trainMotionDb, "the motion-matching database of captured walking (walks, turns, mirror images)"},
       {"pack", lm::cli::trainPack, "pack network files of one kind and config into one ensemble file (Q8)"},
   };
   return t;

@@ -149,7 +149,7 @@ std::vector<EvalCase> selectEvalCases(const std::vector<EvalCase>& all, const st
 }
 
 const std::vector<std::string>& evalMethodKeys() {
-  static const std::vector<std::string> k = {"linear", "route_cvae", "hsnms", "basenet", "ours_noscene", "ours_tonly", "paper", "ours"};
+  static const std::vector<std::string> k = {"linear", "route_cvae", "hsnms", "basenet", "ours_noscene", "ours_tonly", "paper", "ours", "ours_mm"};
   return k;
 }
 
@@ -208,6 +208,9 @@ std::vector<EvalMethod> evalMethods(const EvalModels& models, const MotionBank& 
   if (models.routePaper && models.posePaper)
     lms.push_back({"paper variant nets", "paper", true, segmentsRoutePose(*models.routePaper, *models.posePaper, "paper variant")});
   lms.push_back({"Ours", "ours", true, segmentsRoutePose(sm.routeMembers(), sm.poseMembers(), "Ours")});
+  if (sm.motion)
+    lms.push_back({"Ours + motion matching", "ours_mm", true, segmentsRoutePose(sm.routeMembers(), sm.poseMembers(), "Ours"),
+                   Locomotion::Matching});
   if (!keys.empty())
     lms.erase(std::remove_if(lms.begin(), lms.end(),
                              [&](const EvalMethod& m) { return std::find(keys.begin(), keys.end(), m.key) == keys.end(); }),

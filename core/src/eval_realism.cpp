@@ -257,6 +257,7 @@ std::vector<RealismRow> synthesizedRealismRows(const SynthesisModels& models, co
       rq.start = c.start, rq.end = c.end, rq.action = c.action, rq.seed = c.seed;
       rq.optimize = settings[size_t(j.opt)].optimize;
       rq.footLock = settings[size_t(j.opt)].footLock;
+      rq.locomotion = methods[size_t(j.m)].locomotion;
       const auto t0 = Clock::now();
       std::string error;
       try {

@@ -119,6 +119,9 @@ RequestFile parseRequestJson(const std::string& text, const std::string& what) {
       r.optimize = rd.boolean(v, key);
     } else if (key == "foot_lock") {
       r.footLock = rd.boolean(v, key);
+    } else if (key == "locomotion") {
+      if (!v.is_string()) rd.fail(key, "must be \"matching\" or \"networks\"");
+      r.locomotion = parseLocomotion(v.get<std::string>(), what + ": locomotion");
     } else if (key == "snap") {
       r.snap = float(rd.ranged(v, key, 0, 2));
     } else if (key == "interp") {
@@ -127,7 +130,7 @@ RequestFile parseRequestJson(const std::string& text, const std::string& what) {
       std::string k = key.substr(0, 40);
       for (char& c : k) if (static_cast<unsigned char>(c) < 32) c = '?';
       throw Error(what + ": unknown key '" + k +
-                  "' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, snap, interp)");
+                  "' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp)");
     }
   }
   if (rf.scene && rf.room) throw Error(what + ": give exactly one of scene or room");

@@ -36,7 +36,8 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
     j["energy_after"] = e(res.after);
   }
   j["realism"] = nlohmann::json::parse(gaitMetricsJson(sc.realism));
-  j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)}, {"segments", r4(res.seconds.segments)},
+  j["timings_s"] = {{"plan", r4(res.seconds.plan)}, {"subgoals", r4(res.seconds.subgoals)},
+                    {"walking", r4(res.seconds.walking)}, {"segments", r4(res.seconds.segments)},
                     {"optimize", r4(res.seconds.optimize)}, {"foot_lock", r4(res.seconds.footLock)},
                     {"synthesize", r4(res.seconds.total)}};
   if (!res.snapped.empty()) {
@@ -45,6 +46,10 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
       j["snapped"].push_back({{"point", q.point}, {"from", {r4(q.from.x()), r4(q.from.y())}}, {"to", {r4(q.to.x()), r4(q.to.y())}},
                               {"moved_m", r4(q.movedM)}});
   }
+  j["locomotion"] = locomotionName(rq.locomotion);
+  if (res.walking)
+    j["walking"] = {{"frames", res.walking->frames}, {"searches", res.walking->searches}, {"switches", res.walking->switches},
+                    {"end_correction_m", r4(res.walking->endCorrectionM)}};
   if (res.footLock)
     j["foot_lock"] = {{"contact_runs", res.footLock->runs}, {"swings_lifted", res.footLock->lifted},
                       {"unreached", res.footLock->unreached}, {"max_displacement_m", r4(res.footLock->maxDisplacementM)}};

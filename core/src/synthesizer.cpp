@@ -102,8 +102,16 @@ PreparedScene prepareScene(Scene scene, const PrepareOptions& o) {
   return p;
 }
 
+const char* locomotionName(Locomotion l) { return l == Locomotion::Matching ? "matching" : "networks"; }
+
+Locomotion parseLocomotion(const std::string& s, const std::string& what) {
+  if (s == "matching") return Locomotion::Matching;
+  if (s == "networks") return Locomotion::Networks;
+  throw Error(what + ": unknown locomotion '" + s + "' (expected matching or networks)");
+}
+
 SynthesisModels SynthesisModels::fromBytes(const std::string& prior, const std::string& route, const std::string& pose,
-                                           const std::string& cvae, const std::string& source) {
+                                           const std::string& cvae, const std::string& source, const std::string& motion) {
   SynthesisModels m;
   m.source = source;
   m.prior = std::make_unique<PosePrior>(1);
@@ -114,6 +122,7 @@ SynthesisModels SynthesisModels::fromBytes(const std::string& prior, const std::
   if (cvae1.size() != 1) throw Error(source + "/cvae: an ensemble of " + std::to_string(cvae1.size()) + " CVAEs (expected one network)");
   m.cvae = std::move(cvae1.front());
   checkSegmentPairs(m.routeMembers(), m.poseMembers(), source);
+  if (!motion.empty()) m.motion = std::make_unique<MotionDatabase>(MotionDatabase::fromBytes(motion, source + "/motion_db"));
   return m;
 }
 
@@ -131,7 +140,7 @@ std::vector<const PoseNet*> SynthesisModels::poseMembers() const {
 SynthesisModels SynthesisModels::load(const std::string& dir, NetVariant v) {
   const std::string s = std::string("_") + netVariantName(v) + ".safetensors";
   return fromBytes(readFile(dir + "/pose_prior.safetensors"), readFile(dir + "/route" + s), readFile(dir + "/pose" + s),
-                   readFile(dir + "/cvae" + s), dir);
+                   readFile(dir + "/cvae" + s), dir, readFile(dir + "/motion_db.safetensors"));
 }
 
 void validateRequest(const SynthesisRequest& r) {
@@ -411,25 +420,47 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   for (const BodyVec& g : goalBodies) trace("subgoals.body", g.data(), size_t(g.size()));
   res.seconds.subgoals = since(t1);
 
+  // ---------------------------------------------------------------- walking (motion matching)
+  // With Locomotion::Matching the whole route is walked with captured walking; the segment stage
+  // below then makes only a sit's last segment, from the walk's last frame to the seated body.
+  auto t15 = Clock::now();
+  std::vector<BodyVec> lead;                    // walking frames before segBodies.front()
+  std::vector<BodyVec> segBodies = goalBodies;  // the bodies the segment stage goes between
+  if (rq.locomotion == Locomotion::Matching) {
+    report("walking", 0.12);
+    if (!models.motion) throw Error("synthesize: locomotion matching needs the motion database motion_db.safetensors");
+    LocomotionOptions lo = rq.walking;
+    lo.startHeadingRad = goals.front().headingDeg * kRadPerDeg;
+    lo.endHeadingRad.reset();
+    if (!sit && rq.endHeadingDeg) lo.endHeadingRad = *rq.endHeadingDeg * kRadPerDeg;
+    const LocomotionResult lr = matchLocomotion(*models.motion, res.path.points, floorY, rest, lo);
+    res.walking = {lr.searches, lr.switches, int(lr.frames.size()), lr.endCorrectionM};
+    lead.assign(lr.frames.begin(), lr.frames.end() - 1);
+    segBodies = {lr.frames.back()};
+    if (sit) segBodies.push_back(goalBodies.back());
+  }
+  const int SS = int(segBodies.size()) - 1;
+  res.seconds.walking = since(t15);
+
   // ---------------------------------------------------------------- segments (RouteNet + PoseNet)
   report("segments", 0.15);
   auto t2 = Clock::now();
   const bool segPaper = method.world;
   SegmentBatch seg;
   const int PS = method.points;
-  seg.start.resize(nn::Shape{S, kBodyVec});
-  seg.end.resize(nn::Shape{S, kBodyVec});
-  seg.interp.resize(nn::Shape{S, kSegT, kBodyVec});
-  seg.target = nn::Tensor::zeros(nn::Shape{S, kSegT, kBodyVec});
-  seg.points.resize(nn::Shape{S, PS, 3});
-  seg.beta.resize(nn::Shape{S, kBetas});
-  seg.probes.resize(nn::Shape{S, kSegT, kSceneProbes});
-  seg.index.assign(size_t(S), 0);
-  seg.pairing.assign(size_t(S), 0);
-  std::vector<CanonicalFrame> segFrames(static_cast<size_t>(S));
+  seg.start.resize(nn::Shape{SS, kBodyVec});
+  seg.end.resize(nn::Shape{SS, kBodyVec});
+  seg.interp.resize(nn::Shape{SS, kSegT, kBodyVec});
+  seg.target = nn::Tensor::zeros(nn::Shape{SS, kSegT, kBodyVec});
+  seg.points.resize(nn::Shape{SS, PS, 3});
+  seg.beta.resize(nn::Shape{SS, kBetas});
+  seg.probes.resize(nn::Shape{SS, kSegT, kSceneProbes});
+  seg.index.assign(size_t(SS), 0);
+  seg.pairing.assign(size_t(SS), 0);
+  std::vector<CanonicalFrame> segFrames(static_cast<size_t>(SS));
   std::vector<BodyVec> interp;
-  for (int s = 0; s < S; ++s) {
-    BodyVec a = goalBodies[size_t(s)], b = goalBodies[size_t(s + 1)];
+  for (int s = 0; s < SS; ++s) {
+    BodyVec a = segBodies[size_t(s)], b = segBodies[size_t(s + 1)];
     BodyParams pa;
     pa.t = a.segment<3>(0);
     pa.r = a.segment<6>(3);
@@ -457,7 +488,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   }
   trace("segments.points", seg.points.ptr(), size_t(seg.points.numel()));
   trace("segments.probes", seg.probes.ptr(), size_t(seg.probes.numel()));
-  const nn::Tensor pred = method.predict(seg);
+  const nn::Tensor pred = SS > 0 ? method.predict(seg) : seg.interp;
   trace("segments.pred", pred.ptr(), size_t(pred.numel()));
   if (pred.shape != seg.interp.shape)
     throw Error("synthesize: segment method '" + method.name + "' returned shape " + pred.shape.str() + ", expected " +
@@ -471,7 +502,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   nn::Tensor blended = pred;
   {
     std::vector<BodyVec> seg62(static_cast<size_t>(kSegmentFrames)), mid;
-    for (int s = 0; s < S; ++s) {
+    for (int s = 0; s < SS; ++s) {
       const float* ps = pred.ptr() + size_t(s) * kSegT * kBodyVec;
       const BodyVec a = Eigen::Map<const BodyVec>(seg.start.ptr() + size_t(s) * kBodyVec);
       const BodyVec b = Eigen::Map<const BodyVec>(seg.end.ptr() + size_t(s) * kBodyVec);
@@ -486,7 +517,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   }
   // chain: body 0, 60 frames, body 1, 60 frames, …, body N−1
   std::vector<MotionFrame> mf;
-  mf.reserve(size_t(S * (kSegT + 1) + 1));
+  mf.reserve(lead.size() + size_t(SS * (kSegT + 1) + 1));
   auto push = [&](const BodyVec& v) {
     MotionFrame m;
     m.t = v.segment<3>(0);
@@ -495,9 +526,11 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     m.h = v.segment<2 * kHandPca>(9 + kPoseLatent);
     mf.push_back(m);
   };
-  for (int s = 0; s < S; ++s) {
+  if (!lead.empty()) res.subgoalFrames.push_back(0);
+  for (const BodyVec& v : lead) push(v);
+  for (int s = 0; s < SS; ++s) {
     res.subgoalFrames.push_back(int(mf.size()));
-    push(goalBodies[size_t(s)]);
+    push(segBodies[size_t(s)]);
     for (int k = 0; k < kSegT; ++k) {
       BodyVec v = Eigen::Map<const BodyVec>(blended.ptr() + (size_t(s) * kSegT + k) * kBodyVec);
       if (!segPaper) v = bodyVecToWorld(v, segFrames[size_t(s)], rest);
@@ -505,7 +538,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     }
   }
   res.subgoalFrames.push_back(int(mf.size()));
-  push(goalBodies.back());
+  push(segBodies.back());
   res.seconds.segments = since(t2);
 
   // Contact parts per frame: only the stance foot (the lower ankle, both when both are within
@@ -524,7 +557,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     }
   }
   if (sit) {
-    const int lastStart = res.subgoalFrames[size_t(S - 1)];
+    const int lastStart = res.subgoalFrames[res.subgoalFrames.size() - 2];
     for (int f = lastStart; f < int(mf.size()); ++f)
       if (mf[size_t(f)].t.y() + rest.y() - floorY < 0.8f * standPelvis) res.contactParts[size_t(f)] |= kContactSeated;
     res.contactParts.back() = kContactSeated;

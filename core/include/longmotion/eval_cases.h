@@ -73,6 +73,9 @@ struct EvalMethod {
   std::string name, key;  ///< table name, evalMethodKeys() key
   bool scene = true;      ///< the segment stage sees the scene
   SegmentMethod seg;
+  /// Networks: every segment from `seg`; Matching: the route walked by the MotionMatcher and
+  /// `seg` only for a sit's last segment (what `synthesize` does by default).
+  Locomotion locomotion = Locomotion::Networks;
 };
 /// The long-term methods whose weights are loaded (docs/eval.md, "Baselines"), in table order,
 /// restricted to `keys` when it is not empty. The methods refer to `models` and `bank`, which must

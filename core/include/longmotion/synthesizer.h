@@ -19,6 +19,7 @@
 
 #include "longmotion/foot_lock.h"
 #include "longmotion/gait_metrics.h"
+#include "longmotion/motion_matching.h"
 #include "longmotion/motion_optimizer.h"
 #include "longmotion/networks.h"
 #include "longmotion/planner.h"
@@ -55,17 +56,29 @@ struct SynthesisModels {
   std::vector<std::unique_ptr<RouteNet>> routes;
   std::vector<std::unique_ptr<PoseNet>> poses;
   std::unique_ptr<SubgoalCVAE> cvae;
+  /// Captured walking for Locomotion::Matching (motion_matching.h); null: only networks.
+  std::unique_ptr<MotionDatabase> motion;
   std::string source;
   std::vector<const RouteNet*> routeMembers() const;
   std::vector<const PoseNet*> poseMembers() const;
-  /// Loads pose_prior, route_<v>, pose_<v>, cvae_<v> .safetensors from dir (v = ours or paper).
+  /// Loads pose_prior, route_<v>, pose_<v>, cvae_<v> and motion_db .safetensors from dir (v = ours
+  /// or paper).
   static SynthesisModels load(const std::string& dir, NetVariant v = NetVariant::Ours);
-  /// Same from file bytes (WebAssembly: fetched by the page). Errors name `source`.
+  /// Same from file bytes (WebAssembly: fetched by the page); `motion` empty = no database.
+  /// Errors name `source`.
   static SynthesisModels fromBytes(const std::string& prior, const std::string& route, const std::string& pose,
-                                   const std::string& cvae, const std::string& source);
+                                   const std::string& cvae, const std::string& source, const std::string& motion = {});
 };
 
 enum class EndAction { Walk, Sit, Lie };
+/// How the walking part of a route is made: Matching = captured walking along the whole route
+/// (MotionMatcher, motion_matching.h; the networks make only a sit's last segment); Networks =
+/// the paper's sub-goal bodies every 2 s and RouteNet + PoseNet (or the given segment method)
+/// between them.
+enum class Locomotion { Matching, Networks };
+const char* locomotionName(Locomotion l);
+/// "matching" / "networks"; throws lm::Error naming `what` otherwise.
+Locomotion parseLocomotion(const std::string& s, const std::string& what);
 const char* endActionName(EndAction a);
 /// "walk" / "sit" / "lie"; throws lm::Error naming `what` otherwise.
 EndAction parseEndAction(const std::string& s, const std::string& what);
@@ -88,6 +101,8 @@ struct SynthesisRequest {
   /// planted feet fixed on the floor, swing feet lifted, legs solved with two-bone IK.
   bool footLock = true;
   bool useNetworks = true;        ///< false: linear interpolation between the sub-goal bodies (baseline)
+  Locomotion locomotion = Locomotion::Matching;
+  LocomotionOptions walking;      ///< the MotionMatcher's settings (headings come from the request)
   /// Default: two stages at lr 0.01 with a 10× heavier smoothness term and E_foot 3 (stage 1:
   /// 20 it, contact 1, collision 2, smooth 5; stage 2: 50 it, 0.5, 1, 5, foot 3; E_col per 100 vertices, see
   /// motion_optimizer.h; collision 20/10 gave non-collision 0.998 but contact 0.908 over the 20
@@ -108,7 +123,7 @@ struct SynthesisRequest {
 void validateRequest(const SynthesisRequest& r);
 
 struct StageTimes {
-  double plan = 0, subgoals = 0, segments = 0, optimize = 0, footLock = 0, total = 0;
+  double plan = 0, subgoals = 0, walking = 0, segments = 0, optimize = 0, footLock = 0, total = 0;
 };
 
 struct SynthesisResult {
@@ -122,6 +137,13 @@ struct SynthesisResult {
   MotionOptimizerProfile optimizerProfile;  ///< where the optimizer's time went
   std::optional<FootLockReport> footLock;   ///< the foot-lock stage's labels and counts (when it ran)
   std::optional<SitTarget> sit;         ///< the seat used (sit)
+  /// The MotionMatcher's counts (Locomotion::Matching): database searches, switches to another
+  /// frame, walking frames, and how far its last frames were moved to end at the route's end.
+  struct Walking {
+    int searches = 0, switches = 0, frames = 0;
+    float endCorrectionM = 0;
+  };
+  std::optional<Walking> walking;
   /// Request points moved onto the walkable area (SynthesisRequest::snap): "start", "via 1", …, "end".
   struct Snapped {
     std::string point;

@@ -1,0 +1,44 @@
+// longmotion — building the MotionMatcher's database (motion_matching.h) from motion capture.
+// Offline: the runtime reads the committed file (models/motion_db.safetensors).
+//
+// Clips: the train split's walks and turns (mocap_corpus.h categories "walk", "turn"), retargeted
+// onto the body, with their mirror images. Per frame: the playback data and the features of
+// motion_matching.h; features are normalized per group (trajectory positions, trajectory
+// directions, ankle positions, ankle velocities, pelvis velocity: mean per feature, one standard
+// deviation per group) and weighted (1, 1.5, 0.75, 1, 1). A frame is searchable when at least
+// 15 frames of its clip follow it (the trajectory features look 30 frames ahead, clamped at the
+// clip's end, so frames near an end read as "stopping").
+#pragma once
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "longmotion/body_model.h"
+#include "longmotion/motion_matching.h"
+#include "longmotion/pose_prior.h"
+#include "longmotion/retarget.h"
+
+namespace lm {
+
+struct NamedMotion {
+  std::string name;
+  Motion motion;  ///< 30 fps, on the body the database is built with, floor at y = 0
+};
+
+/// The database of the given clips (each ≥ 20 frames; longer than 2047 frames are cut into
+/// pieces). Throws lm::Error when no clip is usable or a motion is not at 30 fps.
+MotionDatabase motionDatabaseFromMotions(const BodyModel& model, const PosePrior& prior, const std::vector<NamedMotion>& clips);
+
+struct MotionDatabaseBuildOptions {
+  std::string dataDir;                                   ///< holds mocap/cmu
+  std::vector<std::string> categories = {"walk", "turn"};
+  bool mirror = true;                                    ///< add every clip's mirror image
+  int limit = 0;                                         ///< > 0: only the first N clips (tests)
+};
+
+/// Retargets the train split's clips of the categories and builds the database; progress(done,
+/// total) after each clip. Throws lm::Error naming the data folder when it has no such clip.
+MotionDatabase buildMotionDatabase(const BodyModel& model, const PosePrior& prior, const MotionDatabaseBuildOptions& o,
+                                   const std::function<void(int, int)>& progress = {});
+
+}  // namespace lm
