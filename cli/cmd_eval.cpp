@@ -203,9 +203,9 @@ int evalAll(const std::vector<std::string>& argv) {
         "  OUT/table*.csv, OUT/runs.csv, OUT/report.html, OUT/eval.json (default OUT out/eval, FILE\n"
         "  out/dataset.safetensors, DIR none). --limit N: only the first N\n"
         "  cases of each kind (test segments, walk/sit runs per length, APD cases). Models: --models,\n"
-        "  else $LONGMOTION_MODELS, else models (needs pose_prior, route_ours, pose_ours, cvae_ours;\n"
+        "  else $LONGMOTION_MODELS, else models (needs pose_prior, route_ours, pose_ours, cvae_ours, motion_db;\n"
         "  other weights are used when present). --methods: keys of the long-term methods to run (linear,\n"
-        "  route_cvae, hsnms, basenet, ours_noscene, ours_tonly, paper, ours; default all available).\n"
+        "  route_cvae, hsnms, basenet, ours_noscene, ours_tonly, paper, ours, ours_mm; default all available).\n"
         "  --lengths: seconds of the long-term runs (2, 4, 6).\n");
     return 0;
   }

@@ -250,7 +250,8 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
 int demo(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
-        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--film FILE.png [--film-frames N]] [--models DIR] [--locomotion L] [--json]\n"
+        "usage: longmotion demo [--out FILE.glb] [--png FILE] [--film FILE.png [--film-frames N]] [--models DIR] [--locomotion L]\n"
+        "                       [--motion-json FILE] [--json]\n"
         "  The main job: in a fixed generated room (seed 7, parametric furniture) the default body walks\n"
         "  from the door across the room around the furniture and sits on the sofa, with the committed\n"
         "  weights. Writes out/demo.glb (room + animated body + gray sub-goal bodies) and\n"
@@ -258,7 +259,7 @@ int demo(const std::vector<std::string>& argv) {
         "  --locomotion as for synthesize.\n");
     return 0;
   }
-  Args a(argv, {"json"}, {"out", "png", "models", "film", "film-frames", "locomotion"}, "demo");
+  Args a(argv, {"json"}, {"out", "png", "models", "film", "film-frames", "locomotion", "motion-json"}, "demo");
   RoomOptions ro;
   ro.seed = 7;
   const GeneratedRoom room = generateRoom(ro);
@@ -277,6 +278,7 @@ int demo(const std::vector<std::string>& argv) {
   Outputs out;
   out.glb = a.get("out", "out/demo.glb");
   out.png = a.get("png", "out/demo_topview.png");
+  out.motionJson = a.get("motion-json", "");
   out.film = a.get("film", "");
   out.filmFrames = a.integer("film-frames", 8, 1, 256);
   json j = runAndWrite(room.scene, "demo room (seed 7)", rq, modelsDir(a), NetVariant::Ours, out, a.has("json"));

@@ -1,6 +1,7 @@
 // `longmotion train motion-db`: builds the MotionMatcher's database (motion_database_build.h) from
 // the training subjects' walks and turns, with a progress line and a JSON summary.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -16,9 +17,10 @@ int trainMotionDb(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
         "usage: longmotion train motion-db [--data DIR] [--models DIR] [--out FILE] [--limit N] [--no-mirror]\n"
-        "  Builds the motion-matching database of walking (motion_matching.h): the training subjects'\n"
-        "  walk and turn clips of DIR/mocap/cmu (default $LONGMOTION_DATA or ../shared/data) and their\n"
-        "  mirror images, retargeted onto the default body, poses encoded with the pose prior of\n"
+        "  Builds the motion-matching database (motion_matching.h): the training subjects' walk and\n"
+        "  turn clips of DIR/mocap/cmu (default $LONGMOTION_DATA or ../shared/data), the sit-downs and\n"
+        "  stand-ups of their sit clips, and the mirror images of all, retargeted onto the default\n"
+        "  body, poses encoded with the pose prior of\n"
         "  --models. Writes FILE (default <models>/motion_db.safetensors) and prints a JSON summary.\n"
         "  --limit N: only the first N clips (tests).\n");
     return 0;
@@ -49,6 +51,10 @@ int trainMotionDb(const std::vector<std::string>& argv) {
   j["frames"] = db.frames;
   j["seconds_of_motion"] = db.frames / 30.0;
   j["searchable_frames"] = searchable;
+  j["transitions"] = nlohmann::ordered_json::array();
+  for (const TransitionClip& t : db.transitions)
+    j["transitions"].push_back({{"name", t.name}, {"kind", transitionKindName(t.kind)}, {"frames", t.frames},
+                                {"seated_pelvis_height", std::round(t.seatedHeight * 1000) / 1000}});
   j["bytes"] = bytes.size();
   j["elapsed_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("%s\n", j.dump(2).c_str());

@@ -76,6 +76,15 @@ BOOST_AUTO_TEST_CASE(database_round_trip_and_errors) {
   BOOST_TEST(db.clipOf(0) == 0);
   BOOST_TEST(db.clipOf(db.frames - 1) == db.clips() - 1);
   BOOST_TEST(db.clipOf(db.clipStart[1]) == 1);
+  BOOST_REQUIRE(back.transitions.size() == db.transitions.size());
+  int kinds[kTransitionKinds] = {0, 0};
+  for (size_t i = 0; i < db.transitions.size(); ++i) {
+    BOOST_TEST(back.transitions[i].name == db.transitions[i].name);
+    BOOST_TEST(back.transitions[i].data == db.transitions[i].data);
+    ++kinds[int(db.transitions[i].kind)];
+  }
+  BOOST_TEST(kinds[int(TransitionKind::SitDown)] >= 6);
+  BOOST_TEST(kinds[int(TransitionKind::StandUp)] >= 6);
 
   auto message = [](const std::string& bytes) {
     try {
@@ -118,6 +127,48 @@ BOOST_AUTO_TEST_CASE(built_from_a_captured_walk) {
   Motion slow = m;
   slow.fps = 15.f;
   BOOST_CHECK_THROW(motionDatabaseFromMotions(mannequin(), committedPrior(), {{"slow", slow}}), Error);
+}
+
+BOOST_AUTO_TEST_CASE(transitions_of_a_captured_sit) {
+  // train subject 75, "medium sit": stands, sits down, stands up
+  const std::string path = dataDir() + "/mocap/cmu/mb_friendly/75_17.bvh";
+  const Motion m = retargetBvh(loadBvh(path), mannequin(), RetargetOptions{}, nullptr, path);
+  const std::vector<TransitionClip> t = findTransitions(mannequin(), committedPrior(), {"75_17", m});
+  BOOST_REQUIRE(t.size() == 2u);
+  BOOST_TEST((t[0].kind == TransitionKind::SitDown && t[1].kind == TransitionKind::StandUp));
+  for (const TransitionClip& c : t) {
+    BOOST_TEST(c.frames >= 20);
+    BOOST_TEST(c.frames < 90);  // a sit-down or a stand-up takes 1–3 s
+    BOOST_TEST((c.seatedHeight > 0.3f && c.seatedHeight < 0.8f));
+    const int seatedRow = c.kind == TransitionKind::SitDown ? c.frames - 1 : 0;
+    const int standRow = c.frames - 1 - seatedRow;
+    const float* seated = c.data.data() + size_t(seatedRow) * kTransitionFrame;
+    const float* stand = c.data.data() + size_t(standRow) * kTransitionFrame;
+    // canonical: the seated frame at the origin; the standing end upright, in front of the seat
+    BOOST_TEST(std::abs(seated[0]) < 1e-5f);
+    BOOST_TEST(std::abs(seated[1]) < 1e-5f);
+    BOOST_TEST(stand[2] > 0.95f);
+    BOOST_TEST(stand[1] > 0.1f);  // +Z of the seated heading: the person stands in front of where they sit
+  }
+
+  // placed on a seat at (2, 1) facing −X with the pelvis 0.5 m above a floor at y = 0.1
+  const Vec3 rest = restOf(Eigen::Matrix<float, kBetas, 1>::Zero());
+  int chosen = -1;
+  const std::vector<BodyVec> f =
+      placeTransition(committedDb(), TransitionKind::SitDown, {2.f, 1.f}, -1.5707963f, 0.5f, 0.1f, rest, &chosen);
+  BOOST_REQUIRE(chosen >= 0);
+  BOOST_TEST((committedDb().transitions[size_t(chosen)].kind == TransitionKind::SitDown));
+  BOOST_TEST(int(f.size()) == committedDb().transitions[size_t(chosen)].frames);
+  const BodyVec& last = f.back();
+  BOOST_TEST(std::abs(last[0] + rest.x() - 2.f) < 1e-4f);
+  BOOST_TEST(std::abs(last[2] + rest.z() - 1.f) < 1e-4f);
+  BOOST_TEST(std::abs(last[1] + rest.y() - 0.6f) < 1e-4f);
+  BOOST_TEST(std::abs(headingOf<float>(rot6dToMatrix<float>(last.data() + 3)) + 1.5707963f) < 0.15f);
+  const BodyVec& first = f.front();
+  BOOST_TEST(std::abs(first[1] + rest.y() - 0.1f - rest.y()) < 0.1f * rest.y());  // standing on the floor
+  BOOST_TEST(first[0] + rest.x() < 2.f - 0.1f);  // in front of the seat, which faces −X
+  BOOST_CHECK_THROW(placeTransition(committedDb(), TransitionKind::SitDown, {NAN, 1.f}, 0.f, 0.5f, 0.f, rest), Error);
+  BOOST_CHECK_THROW(placeTransition(MotionDatabase{}, TransitionKind::StandUp, {0.f, 0.f}, 0.f, 0.5f, 0.f, rest), Error);
 }
 
 BOOST_AUTO_TEST_CASE(walks_a_route_like_captured_walking) {
@@ -200,6 +251,8 @@ BOOST_AUTO_TEST_CASE(synthesis_walks_with_matching_and_sits_after) {
   BOOST_TEST(sc.sitSuccess);
   BOOST_TEST(sc.nonCollision > 0.99);
   BOOST_TEST(sc.realism.stepLengthM > 0.4);
+  // the seated end is the captured seated frame on the seat: the gluteus on its top
+  BOOST_TEST(std::abs(sc.sitGluteusSdf) < 0.03);
   // the paper's locomotion still runs and differs
   rq.locomotion = Locomotion::Networks;
   const SynthesisResult net = synthesize(sm, ps, mannequin(), rq);

@@ -239,11 +239,11 @@ bool disposeScene(int id) { return scenes.erase(id) > 0; }
 
 // ------------------------------------------------------------------ models
 
-val createModels(val prior, val route, val pose, val cvae, std::string source) {
+val createModels(val prior, val route, val pose, val cvae, val motion, std::string source) {
   return guarded([&] {
     auto m = std::make_shared<lm::SynthesisModels>(lm::SynthesisModels::fromBytes(
         bytesFrom(prior, source + "/pose_prior"), bytesFrom(route, source + "/route"), bytesFrom(pose, source + "/pose"),
-        bytesFrom(cvae, source + "/cvae"), source));
+        bytesFrom(cvae, source + "/cvae"), source, bytesFrom(motion, source + "/motion_db")));
     const int id = nextId++;
     models[id] = std::move(m);
     val o = val::object();
@@ -286,6 +286,7 @@ lm::SynthesisRequest parseRequest(const val& q) {
   if (q["candidates"].isNumber()) r.candidates = q["candidates"].as<int>();
   if (q["optimize"].isFalse()) r.optimize = false;
   if (q["footLock"].isFalse()) r.footLock = false;
+  if (q["locomotion"].isString()) r.locomotion = lm::parseLocomotion(q["locomotion"].as<std::string>(), "request: locomotion");
   if (q["snap"].isNumber()) r.snap = q["snap"].as<float>();
   if (q["interp"].isTrue()) r.useNetworks = false;
   lm::validateRequest(r);

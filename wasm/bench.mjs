@@ -52,7 +52,7 @@ const wasmFile = new URL(lm.moduleUrl.replace(/\.mjs$/, '.wasm'));
 const sizes = () => ({
   wasm_bytes: statSync(wasmFile).size,
   glue_bytes: statSync(new URL(lm.moduleUrl)).size,
-  weights_bytes: ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours'].reduce((s, n) => s + statSync(path.join(modelsDir, `${n}.safetensors`)).size, 0),
+  weights_bytes: ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours', 'motion_db'].reduce((s, n) => s + statSync(path.join(modelsDir, `${n}.safetensors`)).size, 0),
 });
 
 if (requestsFile) {

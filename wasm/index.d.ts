@@ -13,6 +13,8 @@ export interface Weights {
   pose: Bytes;
   /** cvae_ours.safetensors */
   cvae: Bytes;
+  /** motion_db.safetensors (captured walking for locomotion 'matching') */
+  motion: Bytes;
 }
 
 export interface CreateOptions {
@@ -60,6 +62,9 @@ export interface SynthesisRequest {
   optimize?: boolean;
   /** after the optimizer: planted feet stay fixed, swing feet lift, legs solved by IK (default true) */
   footLock?: boolean;
+  /** 'matching' (default): the route walked with captured walking (motion matching); 'networks':
+   *  the paper's sub-goal bodies every 2 s with RouteNet + PoseNet between them. */
+  locomotion?: 'matching' | 'networks';
   /** start / via / end points up to this many metres off the walkable area move onto it (default 0.3, 0 = strict) */
   snap?: number;
   /** linear interpolation between sub-goal bodies instead of the networks (baseline; default false) */
@@ -151,7 +156,10 @@ export interface SynthesisMetrics {
   sit_gluteus_sdf_m?: number;
   energy_before?: { collision: number; foot: number; contact: number; smooth: number };
   energy_after?: { collision: number; foot: number; contact: number; smooth: number };
-  timings_s: { plan: number; subgoals: number; segments: number; optimize: number; foot_lock: number; synthesize: number };
+  timings_s: { plan: number; subgoals: number; walking: number; segments: number; optimize: number; foot_lock: number; synthesize: number };
+  locomotion: 'matching' | 'networks';
+  /** the motion matcher's counts (locomotion 'matching') */
+  walking?: { frames: number; searches: number; switches: number; end_correction_m: number };
   /** the foot-lock stage's counts (when it ran) */
   foot_lock?: { contact_runs: number; swings_lifted: number; unreached: number; max_displacement_m: number };
   /** request points moved onto the walkable area (request.snap) */

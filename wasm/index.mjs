@@ -77,7 +77,10 @@ async function loadFactory(options) {
   fail(`cannot find the WebAssembly module longmotion.mjs (build it: see README); tried ${tried.join(', ')}`);
 }
 
-const weightFiles = { prior: 'pose_prior.safetensors', route: 'route_ours.safetensors', pose: 'pose_ours.safetensors', cvae: 'cvae_ours.safetensors' };
+const weightFiles = {
+  prior: 'pose_prior.safetensors', route: 'route_ours.safetensors', pose: 'pose_ours.safetensors', cvae: 'cvae_ours.safetensors',
+  motion: 'motion_db.safetensors',
+};
 
 function bytesOf(x, what) {
   if (x instanceof Uint8Array) return x;
@@ -128,7 +131,7 @@ export async function create(options = {}) {
   else if (isNode) init.wasmBinary = await readUrl(new URL('longmotion.wasm', url)); // toolchain P3
   let weights, source;
   if (options.weights !== undefined) {
-    if (options.weights === null || typeof options.weights !== 'object') fail(`create: weights must be { prior, route, pose, cvae }, got ${describe(options.weights)}`);
+    if (options.weights === null || typeof options.weights !== 'object') fail(`create: weights must be { prior, route, pose, cvae, motion }, got ${describe(options.weights)}`);
     weights = {};
     for (const k of Object.keys(weightFiles)) {
       if (options.weights[k] === undefined) fail(`create: weights.${k} is missing (expected the bytes of ${weightFiles[k]})`);
@@ -140,7 +143,7 @@ export async function create(options = {}) {
   }
   const mod = await factory(init);
   if (options.trace) mod.setTrace(true); // per-stage checksums on stderr (core/include/longmotion/trace.h)
-  const m = unwrap(mod.createModels(weights.prior, weights.route, weights.pose, weights.cvae, source));
+  const m = unwrap(mod.createModels(weights.prior, weights.route, weights.pose, weights.cvae, weights.motion, source));
   return new LongMotion(mod, m.id, source, url);
 }
 
@@ -170,7 +173,7 @@ function checkPoint(p, what, allowHeading) {
   return out;
 }
 
-const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'snap', 'interp', 'scene']);
+const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'locomotion', 'snap', 'interp', 'scene']);
 
 function normalizeRequest(q) {
   if (q === null || typeof q !== 'object' || Array.isArray(q)) fail(`request: must be an object { start, end, ... }, got ${describe(q)}`);
@@ -206,6 +209,10 @@ function normalizeRequest(q) {
   if (q.snap !== undefined) {
     if (!finite(q.snap) || q.snap < 0 || q.snap > 2) fail(`request: snap must be a number of metres in [0, 2], got ${describe(q.snap)}`);
     r.snap = q.snap;
+  }
+  if (q.locomotion !== undefined) {
+    if (q.locomotion !== 'matching' && q.locomotion !== 'networks') fail(`request: locomotion must be 'matching' or 'networks', got ${typeof q.locomotion === 'string' ? `'${q.locomotion.slice(0, 40)}'` : describe(q.locomotion)}`);
+    r.locomotion = q.locomotion;
   }
   for (const k of ['optimize', 'footLock', 'interp'])
     if (q[k] !== undefined) {

@@ -168,7 +168,7 @@ std::vector<std::string> parseEvalMethodKeys(const std::string& list) {
 
 EvalModels EvalModels::load(const std::string& dir) {
   if (!fs::is_directory(dir)) throw Error("eval: --models " + dir + ": not a directory");
-  for (const char* f : {"pose_prior", "route_ours", "pose_ours", "cvae_ours"})
+  for (const char* f : {"pose_prior", "route_ours", "pose_ours", "cvae_ours", "motion_db"})
     if (!fs::exists(dir + "/" + f + ".safetensors"))
       throw Error("eval: " + dir + "/" + f + ".safetensors is missing (the evaluation needs the ours weights)");
   EvalModels m;

@@ -93,6 +93,8 @@ FloorXZ toWorld(const FloorXZ& v, float heading) {
 
 // ------------------------------------------------------------------ the database file
 
+const char* transitionKindName(TransitionKind k) { return k == TransitionKind::SitDown ? "sit_down" : "stand_up"; }
+
 int MotionDatabase::clipOf(int f) const {
   const auto it = std::upper_bound(clipStart.begin(), clipStart.end(), f);
   return std::max(0, int(it - clipStart.begin()) - 1);
@@ -110,9 +112,22 @@ std::string MotionDatabase::toBytes() const {
   const Tensor c = Tensor::from(Shape{int(lengths.size())}, lengths), q = Tensor::from(Shape{frames}, search);
   std::string names;
   for (size_t i = 0; i < clipNames.size(); ++i) names += (i ? "\n" : "") + clipNames[i];
+  // transitions: frames stacked, and per clip (kind, frames, seated height)
+  std::vector<float> tf, ti;
+  std::string tnames;
+  for (size_t i = 0; i < transitions.size(); ++i) {
+    const TransitionClip& t = transitions[i];
+    tf.insert(tf.end(), t.data.begin(), t.data.end());
+    ti.insert(ti.end(), {float(int(t.kind)), float(t.frames), t.seatedHeight});
+    tnames += (i ? "\n" : "") + t.name;
+  }
+  const Tensor tF = Tensor::from(Shape{int(tf.size() / kTransitionFrame), kTransitionFrame}, tf);
+  const Tensor tI = Tensor::from(Shape{int(transitions.size()), 3}, ti);
   std::string bytes = nn::encodeSafetensors({{"frames", &d}, {"features", &f}, {"feature_mean", &m}, {"feature_scale", &s},
-                                             {"clip_frames", &c}, {"searchable", &q}},
-                                            nn::Dtype::F16, {{"format", "longmotion-motion-database-1"}, {"clips", names}});
+                                             {"clip_frames", &c}, {"searchable", &q}, {"transition_frames", &tF},
+                                             {"transition_info", &tI}},
+                                            nn::Dtype::F16,
+                                            {{"format", "longmotion-motion-database-1"}, {"clips", names}, {"transitions", tnames}});
   return bytes;
 }
 
@@ -153,6 +168,25 @@ MotionDatabase MotionDatabase::fromBytes(const std::string& bytes, const std::st
   for (float v : values(q)) db.searchable.push_back(v > 0.5f ? 1 : 0);
   std::istringstream names(meta["clips"]);
   for (std::string line; std::getline(names, line);) db.clipNames.push_back(line);
+  const nn::Tensor& tF = get("transition_frames", 2, kTransitionFrame);
+  const nn::Tensor& tI = get("transition_info", 2, 3);
+  std::istringstream tnames(meta["transitions"]);
+  int row = 0;
+  for (int i = 0; i < tI.shape[0]; ++i) {
+    const float* info = tI.ptr() + size_t(i) * 3;
+    TransitionClip t;
+    const int kind = int(std::lround(info[0]));
+    t.frames = int(std::lround(info[1]));
+    if (kind < 0 || kind >= kTransitionKinds || t.frames < 2 || t.frames > 2047 || row + t.frames > tF.shape[0])
+      throw Error(source + ": transition " + std::to_string(i) + " has a bad kind or frame count");
+    t.kind = TransitionKind(kind);
+    t.seatedHeight = info[2];
+    std::getline(tnames, t.name);
+    t.data.assign(tF.ptr() + size_t(row) * kTransitionFrame, tF.ptr() + size_t(row + t.frames) * kTransitionFrame);
+    row += t.frames;
+    db.transitions.push_back(std::move(t));
+  }
+  if (row != tF.shape[0]) throw Error(source + ": transition frames do not add up");
   return db;
 }
 
@@ -192,6 +226,41 @@ int nearestFrame(const MotionDatabase& db, const float* query, bool withPose, bo
 }
 
 }  // namespace
+
+std::vector<BodyVec> placeTransition(const MotionDatabase& db, TransitionKind kind, const FloorXZ& seated, float headingRad,
+                                     float seatedPelvisHeight, float floorY, const Vec3& restPelvis, int* chosen) {
+  if (!seated.allFinite() || !std::isfinite(headingRad) || !std::isfinite(seatedPelvisHeight) || !std::isfinite(floorY) ||
+      !restPelvis.allFinite() || !(restPelvis.y() > 0.1f))
+    throw Error("transition: a placement value is not finite");
+  const float H = restPelvis.y();
+  int best = -1;
+  float bestD = 1e30f;
+  for (size_t i = 0; i < db.transitions.size(); ++i) {
+    if (db.transitions[i].kind != kind) continue;
+    const float d = std::abs(db.transitions[i].seatedHeight * H - seatedPelvisHeight);
+    if (d < bestD) bestD = d, best = int(i);
+  }
+  if (best < 0) throw Error(std::string("transition: the motion database has no ") + transitionKindName(kind) + " clip");
+  if (chosen) *chosen = best;
+  const TransitionClip& t = db.transitions[size_t(best)];
+  // standing height: the frame farthest from the seated end
+  const int standFrame = kind == TransitionKind::SitDown ? 0 : t.frames - 1;
+  const float hStand = t.data[size_t(standFrame) * kTransitionFrame + 2], hSeat = t.seatedHeight;
+  const float dy = seatedPelvisHeight / H - hSeat;  // pelvis heights
+  const Mat3 Ry = rotationY<float>(headingRad);
+  std::vector<BodyVec> out(size_t(t.frames), BodyVec::Zero());
+  for (int f = 0; f < t.frames; ++f) {
+    const float* x = t.data.data() + size_t(f) * kTransitionFrame;
+    const float u = hStand - hSeat > 1e-3f ? std::clamp((hStand - x[2]) / (hStand - hSeat), 0.f, 1.f) : 1.f;
+    const FloorXZ p = seated + toWorld(FloorXZ(x[0], x[1]) * H, headingRad);
+    const Vec3 pelvis(p.x(), floorY + (x[2] + u * dy) * H, p.y());
+    BodyVec& v = out[size_t(f)];
+    v.segment<3>(0) = pelvis - restPelvis;
+    matrixToRot6d<float>(Mat3(Ry * rot6dToMatrix<float>(x + 3)), v.data() + 3);
+    v.segment<kPoseLatent>(9) = Eigen::Map<const Eigen::Matrix<float, kPoseLatent, 1>>(x + 9);
+  }
+  return out;
+}
 
 LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<FloorXZ>& route, float floorY,
                                  const Vec3& restPelvis, const LocomotionOptions& o) {

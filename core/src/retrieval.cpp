@@ -42,15 +42,15 @@ MotionBank::Match MotionBank::nearest(const BodyVec& start, const BodyVec& end) 
 }
 
 void blendSegment(const std::vector<BodyVec>& seg, const BodyVec& start, const BodyVec& end, std::vector<BodyVec>& out) {
-  if (int(seg.size()) != kSegmentFrames) throw Error("blendSegment: the segment needs 62 frames");
+  if (seg.size() < 3) throw Error("blendSegment: the segment needs at least 3 frames");
   using Q = Eigen::Quaternionf;
   const M3<float> Rs = rot6dToMatrix<float>(start.data() + 3), Re = rot6dToMatrix<float>(end.data() + 3);
   const M3<float> R0 = rot6dToMatrix<float>(seg.front().data() + 3), R1 = rot6dToMatrix<float>(seg.back().data() + 3);
   const Q qs = matrixToQuaternion<float>(Rs * R0.transpose()), qe = matrixToQuaternion<float>(Re * R1.transpose());
   const Q id = Q::Identity();
   const BodyVec ds = start - seg.front(), de = end - seg.back();
-  const int last = kSegmentFrames - 1;
-  out.resize(size_t(kSegmentFrames - 2));
+  const int last = int(seg.size()) - 1;
+  out.resize(seg.size() - 2);
   for (int k = 1; k < last; ++k) {
     const float s = float(k) / float(last), w = s * s * (3.f - 2.f * s);
     BodyVec v = seg[size_t(k)] + (1.f - w) * ds + w * de;

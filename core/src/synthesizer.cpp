@@ -421,10 +421,13 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   res.seconds.subgoals = since(t1);
 
   // ---------------------------------------------------------------- walking (motion matching)
-  // With Locomotion::Matching the whole route is walked with captured walking; the segment stage
-  // below then makes only a sit's last segment, from the walk's last frame to the seated body.
+  // With Locomotion::Matching the whole route is walked with captured walking, and a sit is a
+  // captured sit-down (the database clip whose seated pelvis height is nearest the fitted seated
+  // body's) placed on the seat: the walk ends where that clip starts, the clip is eased from the
+  // walk's last frame onto the fitted seated body, and no segment network runs.
   auto t15 = Clock::now();
-  std::vector<BodyVec> lead;                    // walking frames before segBodies.front()
+  std::vector<BodyVec> lead;                    // frames before segBodies.front()
+  std::vector<int> leadAnchors;                 // of them, the ones the optimizer holds
   std::vector<BodyVec> segBodies = goalBodies;  // the bodies the segment stage goes between
   if (rq.locomotion == Locomotion::Matching) {
     report("walking", 0.12);
@@ -433,11 +436,41 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     lo.startHeadingRad = goals.front().headingDeg * kRadPerDeg;
     lo.endHeadingRad.reset();
     if (!sit && rq.endHeadingDeg) lo.endHeadingRad = *rq.endHeadingDeg * kRadPerDeg;
-    const LocomotionResult lr = matchLocomotion(*models.motion, res.path.points, floorY, rest, lo);
+    std::vector<FloorXZ> route = res.path.points;
+    std::vector<BodyVec> sitDown;
+    if (sit) {
+      // placed where the fitted seated body sits, at its pelvis height first, then raised or
+      // lowered so that the captured seated frame's gluteus rests on the seat top
+      const BodyVec& seated = goalBodies.back();
+      const Vec3 pelvis = rest + seated.segment<3>(0);
+      const FloorXZ at(pelvis.x(), pelvis.z());
+      float height = pelvis.y() - floorY;
+      for (int pass = 0; pass < 2; ++pass) {
+        sitDown = placeTransition(*models.motion, TransitionKind::SitDown, at, sit->headingDeg * kRadPerDeg, height, floorY, rest);
+        bodyForward(body, bodyParamsOf(sitDown.back().data(), prior, rq.beta), ws, ForwardOptions{true});
+        float gluteLow = 1e9f;
+        for (int q : glute) gluteLow = std::min(gluteLow, ws.vertices(q, 1));
+        height += sit->seatHeight - gluteLow;
+      }
+      const FloorXZ from(sitDown.front()[0] + rest.x(), sitDown.front()[2] + rest.z());
+      if ((from - route.back()).norm() > 0.01f) route.push_back(from);
+      lo.endHeadingRad = headingOf<float>(rot6dToMatrix<float>(sitDown.front().data() + 3));
+    }
+    const LocomotionResult lr = matchLocomotion(*models.motion, route, floorY, rest, lo);
     res.walking = {lr.searches, lr.switches, int(lr.frames.size()), lr.endCorrectionM};
-    lead.assign(lr.frames.begin(), lr.frames.end() - 1);
-    segBodies = {lr.frames.back()};
-    if (sit) segBodies.push_back(goalBodies.back());
+    if (sit) {
+      lead = lr.frames;
+      leadAnchors = {0, int(lr.frames.size()) - 1};
+      std::vector<BodyVec> mid;
+      blendSegment(sitDown, lr.frames.back(), sitDown.back(), mid);
+      lead.insert(lead.end(), mid.begin(), mid.end());
+      goalBodies.back() = sitDown.back();  // the captured seated posture on the seat
+      segBodies = {goalBodies.back()};
+    } else {
+      lead.assign(lr.frames.begin(), lr.frames.end() - 1);
+      leadAnchors = {0};
+      segBodies = {lr.frames.back()};
+    }
   }
   const int SS = int(segBodies.size()) - 1;
   res.seconds.walking = since(t15);
@@ -526,7 +559,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     m.h = v.segment<2 * kHandPca>(9 + kPoseLatent);
     mf.push_back(m);
   };
-  if (!lead.empty()) res.subgoalFrames.push_back(0);
+  for (int a : leadAnchors) res.subgoalFrames.push_back(a);
   for (const BodyVec& v : lead) push(v);
   for (int s = 0; s < SS; ++s) {
     res.subgoalFrames.push_back(int(mf.size()));

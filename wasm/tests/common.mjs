@@ -8,7 +8,7 @@ export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '
 export const cli = process.env.LONGMOTION_CLI ?? path.join(root, 'build/longmotion');
 /** weights: $LONGMOTION_MODELS, default <repo>/models (index.mjs reads the same) */
 export const modelsDir = process.env.LONGMOTION_MODELS ?? path.join(root, 'models');
-export const weightFiles = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours'].map((n) => path.join(modelsDir, `${n}.safetensors`));
+export const weightFiles = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours', 'motion_db'].map((n) => path.join(modelsDir, `${n}.safetensors`));
 const missing = weightFiles.filter((f) => !existsSync(f));
 /** a skip reason when the trained weights are not there (node:test `skip` option), else false */
 export const noWeights = missing.length ? `weights missing: ${missing.join(', ')} (set LONGMOTION_MODELS)` : false;

@@ -179,11 +179,11 @@ test('stage checksums (trace) agree with the native CLI stage by stage', { skip:
 });
 
 test('weights from bytes (the browser path) load; bad weights throw', { skip: noWeights }, async () => {
-  const [prior, route, pose, cvae] = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours'].map((n) =>
+  const [prior, route, pose, cvae, motion] = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours', 'motion_db'].map((n) =>
     readFileSync(path.join(modelsDir, `${n}.safetensors`)));
   const wasmBinary = readFileSync(new URL(lm.moduleUrl.replace(/\.mjs$/, '.wasm')));
   const lm2 = await create({ wasmBinary: wasmBinary.buffer.slice(wasmBinary.byteOffset, wasmBinary.byteOffset + wasmBinary.length),
-                             weights: { prior, route, pose, cvae }, weightsName: 'test weights' });
+                             weights: { prior, route, pose, cvae, motion }, weightsName: 'test weights' });
   assert.equal(lm2.modelsSource, 'test weights');
   lm2.dispose();
   assert.throws(() => lm2.generateRoom(1), /instance was disposed/);

@@ -22,7 +22,7 @@ import { startServer, repoRoot as root } from '../serve.mjs';
 const chromium = process.env.CHROMIUM ?? '/usr/bin/chromium';
 const playwright = path.join(root, 'web/node_modules/playwright-core/index.mjs');
 const cli = process.env.LONGMOTION_CLI ?? path.join(root, 'build/longmotion');
-const weights = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours'].map((n) => path.join(root, 'models', `${n}.safetensors`));
+const weights = ['pose_prior', 'route_ours', 'pose_ours', 'cvae_ours', 'motion_db'].map((n) => path.join(root, 'models', `${n}.safetensors`));
 const wasm = ['wasm/dist/longmotion.mjs', 'build-wasm/wasm/longmotion.mjs'].some((f) => existsSync(path.join(root, f)));
 const skip = (!existsSync(chromium) && `no ${chromium}`) || (!existsSync(playwright) && 'playwright-core is not installed (cd web && npm ci)')
   || (weights.some((f) => !existsSync(f)) && 'weights missing in models/') || (!wasm && 'the wasm module is not built (cmake --build build-wasm)');

@@ -38,6 +38,24 @@ constexpr int kMatchFrame = 1 + 6 + kPoseLatent + 3;
 /// The trajectory sample offsets (frames at 30 fps).
 constexpr std::array<int, 3> kMatchTrajectoryFrames = {10, 20, 30};
 
+/// Captured transitions played whole (not searched frame by frame): sitting down from standing and
+/// standing up from a seat.
+enum class TransitionKind { SitDown = 0, StandUp = 1 };
+constexpr int kTransitionKinds = 2;
+const char* transitionKindName(TransitionKind k);
+/// Per transition frame: pelvis floor point x, z and height (pelvis heights), root rotation as 6D,
+/// pose latent — in the transition's canonical frame: the seated end of it (the last frame of a
+/// sit-down, the first of a stand-up) has its pelvis floor point at the origin, heading 0.
+constexpr int kTransitionFrame = 3 + 6 + kPoseLatent;
+
+struct TransitionClip {
+  TransitionKind kind = TransitionKind::SitDown;
+  std::string name;
+  int frames = 0;
+  float seatedHeight = 0;       ///< pelvis height of the seated frame (pelvis heights)
+  std::vector<float> data;      ///< frames × kTransitionFrame
+};
+
 struct MotionDatabase {
   int frames = 0;
   std::vector<float> data;          ///< frames × kMatchFrame
@@ -46,6 +64,7 @@ struct MotionDatabase {
   std::vector<int> clipStart;       ///< first frame of every clip, then `frames` (clips < 2048 frames)
   std::vector<std::uint8_t> searchable;  ///< 1 where a search may jump to the frame
   std::vector<std::string> clipNames;
+  std::vector<TransitionClip> transitions;
   std::string source;
 
   int clips() const { return int(clipStart.size()) - 1; }
@@ -57,6 +76,16 @@ struct MotionDatabase {
   static MotionDatabase fromBytes(const std::string& bytes, const std::string& source);
   static MotionDatabase load(const std::string& path);
 };
+
+/// A transition of `kind` placed in the world, as body vectors at 30 fps: the clip whose seated
+/// pelvis height is nearest `seatedPelvisHeight` (m above the floor) is moved so that its seated
+/// frame's pelvis floor point is `seated` and faces `headingRad`, scaled to the body (restPelvis);
+/// its standing frames stay at their captured height over the floor and its seated frames come to
+/// `seatedPelvisHeight`, the difference following the captured descent (or rise). `chosen`
+/// receives the clip index. Throws lm::Error when the database has no transition of that kind or
+/// an input is not finite.
+std::vector<BodyVec> placeTransition(const MotionDatabase& db, TransitionKind kind, const FloorXZ& seated, float headingRad,
+                                     float seatedPelvisHeight, float floorY, const Vec3& restPelvis, int* chosen = nullptr);
 
 struct LocomotionOptions {
   float cruiseSpeed = 1.2f;      ///< m/s along the route (captured walks: 1.0–1.4)

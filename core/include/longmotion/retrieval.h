@@ -49,12 +49,12 @@ class MotionBank {
   std::vector<int> ids_;
 };
 
-/// Bidirectional blending of a retrieved 62-frame segment into new end points: with
-/// w(k) = smoothstep(k / 61), frame k gets the start offset (start − seg[0]) with weight 1 − w
-/// and the end offset (end − seg[61]) with weight w — added for t, p, h; for r the offset
-/// rotations (R_start R_seg0ᵀ and R_end R_seg61ᵀ) are scaled by slerp from the identity and
-/// composed on the left. out = the 60 in-between frames (k = 1..60). When start = seg[0] and
-/// end = seg[61] the output is the segment itself.
+/// Bidirectional blending of a segment of n ≥ 3 frames (62 for a retrieved segment) into new end
+/// points: with w(k) = smoothstep(k / (n − 1)), frame k gets the start offset (start − seg[0])
+/// with weight 1 − w and the end offset (end − seg[n−1]) with weight w — added for t, p, h; for r
+/// the offset rotations (R_start R_seg0ᵀ and R_end R_seg(n−1)ᵀ) are scaled by slerp from the
+/// identity and composed on the left. out = the n − 2 in-between frames (k = 1..n−2). When
+/// start = seg[0] and end = seg[n−1] the output is the segment itself.
 void blendSegment(const std::vector<BodyVec>& seg, const BodyVec& start, const BodyVec& end, std::vector<BodyVec>& out);
 
 /// Retrieval + blending for every segment of a canonical batch: → [B, 60, 65]. `matches`, when
