@@ -37,6 +37,7 @@ int datasetBuild(const std::vector<std::string>& args);
 int demo(const std::vector<std::string>& args);
 int synthesizeCmd(const std::vector<std::string>& args);
 int inspectPoses(const std::vector<std::string>& args);
+int batchCmd(const std::vector<std::string>& args);
 }  // namespace lm::cli
 
 namespace {
@@ -126,6 +127,7 @@ const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
       {"demo", lm::cli::demo, "the main job: a person walks across a generated room and sits on the sofa -> out/demo.glb"},
       {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH, filmstrip PNG"},
+      {"batch", lm::cli::batchCmd, "many requests from a JSONL job list, one shard of an array job -> DIR/<id>.*, DIR/index/"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
