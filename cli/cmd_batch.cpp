@@ -76,3 +76,69 @@ int batchCmd(const std::vector<std::string>& argv) {
 }
 
 }  // namespace lm::cli
+
+namespace lm::cli {
+
+int batchMergeCmd(const std::vector<std::string>& argv) {
+  if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
+    std::printf(
+        "usage: longmotion batch-merge DIR [--jobs JOBS.jsonl] [--json]\n"
+        "  Merges the shard indexes DIR/index/*.jsonl into DIR/index.jsonl (one record per job-list line,\n"
+        "  in line order; an ok record with complete outputs wins) and writes DIR/summary.json and\n"
+        "  DIR/summary.md: counts, failures, metric means, the slowest requests. --jobs also lists the\n"
+        "  lines of the job list that have no record. Exit code 1 when a request failed or is missing.\n");
+    return 0;
+  }
+  Args a(argv, {"json"}, {"jobs"}, "batch-merge");
+  if (a.positional().size() != 1) throw Error("batch-merge: give one output folder (the batch --out DIR)");
+  const std::string dir = a.positional()[0];
+  const BatchMergeSummary s = mergeBatch(dir, a.get("jobs"));
+  if (a.has("json")) {
+    std::printf("%s\n", json({{"requests", s.requests}, {"ok", s.ok}, {"failed", s.failed}, {"missing", s.missing.size()},
+                              {"duplicates", s.duplicates}, {"bad_index_lines", s.badLines}, {"compute_s", s.computeSeconds}})
+                            .dump()
+                            .c_str());
+  } else {
+    std::printf("batch-merge %s: %d requests: %d ok, %d failed, %zu missing (%d duplicate records) -> %s/index.jsonl, %s/summary.md\n",
+                dir.c_str(), s.requests, s.ok, s.failed, s.missing.size(), s.duplicates, dir.c_str(), dir.c_str());
+    for (const BatchRecord& r : s.failures) std::printf("  failed: line %d %s: %s\n", r.line, r.id.c_str(), r.error.c_str());
+  }
+  return s.failed > 0 || !s.missing.empty() ? 1 : 0;
+}
+
+int batchPlanCmd(const std::vector<std::string>& argv) {
+  if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
+    std::printf(
+        "usage: longmotion batch-plan --out JOBS.jsonl [--scenes DIR] [--rooms N [--room-seed S]] [--walks K]\n"
+        "         [--lengths 2,4,6] [--no-sits] [--seed S] [--outputs glb,json,npz,bvh]\n"
+        "  Writes a job list for longmotion batch: per scene (every .glb of DIR, y up, and N generated rooms\n"
+        "  S, S+1, ..) and motion length, K walks (default 2) between seeded walkable start and end points\n"
+        "  whose route gives that length, and a 4-s and a 6-s sit on a seat when the scene has one. The same\n"
+        "  options give the same list.\n");
+    return 0;
+  }
+  Args a(argv, {"no-sits"}, {"out", "scenes", "rooms", "room-seed", "walks", "lengths", "seed", "outputs"}, "batch-plan");
+  if (!a.has("out")) throw Error("batch-plan: --out JOBS.jsonl is required");
+  if (!a.positional().empty()) throw Error("batch-plan: unexpected argument '" + a.positional()[0] + "'");
+  BatchPlanOptions o;
+  o.scenesDir = a.get("scenes");
+  o.rooms = a.integer("rooms", 0, 0, 10000);
+  o.roomSeed = std::uint64_t(a.number("room-seed", 1, 0, 1e9));
+  o.walksPerLength = a.integer("walks", 2, 0, 1000);
+  o.segments.clear();
+  for (float s : a.has("lengths") ? a.floats("lengths", 3) : std::vector<float>{2, 4, 6}) {
+    if (s != 2 && s != 4 && s != 6) throw Error("--lengths: " + std::to_string(int(s)) + " is not 2, 4 or 6 (seconds)");
+    o.segments.push_back(int(s) / 2);
+  }
+  o.sits = !a.has("no-sits");
+  o.seed = std::uint64_t(a.number("seed", 1, 0, 1e9));
+  o.outputs = a.get("outputs");
+  if (!o.outputs.empty()) parseBatchOutputs(o.outputs, "--outputs");
+  int n = 0;
+  const std::string text = planBatchJobs(o, &n);
+  writeFileAtomic(a.get("out"), text);
+  std::printf("batch-plan: %d requests -> %s\n", n, a.get("out").c_str());
+  return 0;
+}
+
+}  // namespace lm::cli

@@ -38,6 +38,8 @@ int demo(const std::vector<std::string>& args);
 int synthesizeCmd(const std::vector<std::string>& args);
 int inspectPoses(const std::vector<std::string>& args);
 int batchCmd(const std::vector<std::string>& args);
+int batchMergeCmd(const std::vector<std::string>& args);
+int batchPlanCmd(const std::vector<std::string>& args);
 }  // namespace lm::cli
 
 namespace {
@@ -128,6 +130,8 @@ const std::vector<Entry>& commands() {
       {"demo", lm::cli::demo, "the main job: a person walks across a generated room and sits on the sofa -> out/demo.glb"},
       {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH, filmstrip PNG"},
       {"batch", lm::cli::batchCmd, "many requests from a JSONL job list, one shard of an array job -> DIR/<id>.*, DIR/index/"},
+      {"batch-merge", lm::cli::batchMergeCmd, "merge the shard indexes of a batch -> DIR/index.jsonl, DIR/summary.json, summary.md"},
+      {"batch-plan", lm::cli::batchPlanCmd, "a reproducible job list: seeded walks and sits in scene files and generated rooms"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
