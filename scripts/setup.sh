@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 
 PKGS=(build-essential cmake ninja-build pkg-config libeigen3-dev libnanoflann-dev libtinygltf-dev
       nlohmann-json3-dev libboost-test-dev zlib1g-dev emscripten chromium
-      clang libclang-rt-14-dev)  # clang + its sanitizer/libFuzzer runtimes: build-asan
+      clang libclang-rt-14-dev   # clang + its sanitizer/libFuzzer runtimes: build-asan
+      slurm-wlm munge jq)        # scripts/test_slurm.sh: a single-node Slurm runs the batch array script
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Runs every test: the Boost.Test suites through CTest (native), the WebAssembly build and the Node
+# Runs every test: the Boost.Test suites through CTest (native), the Slurm array test, the WebAssembly build and the Node
 # tests, then the sanitizer build (ASan + UBSan) with the whole suite again and a short run of every fuzzer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export NODE_PATH=/usr/share/nodejs
 (cd build && ctest --output-on-failure -j "$(nproc)")
+# A real single-node Slurm runs the batch array script (scripts/slurm/), one task cancelled and resubmitted.
+bash scripts/test_slurm.sh
 # The core must keep compiling to WebAssembly (toolchain.md: emcmake, staged headers, -msimd128).
 if [ ! -f build-wasm/build.ninja ]; then
   emcmake cmake -S . -B build-wasm -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
