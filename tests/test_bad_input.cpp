@@ -18,6 +18,7 @@
 
 #include "cli_run.h"
 #include "longmotion/atomic_write.h"
+#include "longmotion/batch.h"
 #include "longmotion/bvh.h"
 #include "longmotion/gltf_export.h"
 #include "longmotion/nn/safetensors.h"
@@ -323,6 +324,28 @@ std::vector<Case> cases() {
   add("request file", "a directory", "%DIR%: not a regular file", [] { loadRequestJson(tmpDir()); });
   add("request JSON", "larger than 1 MiB", "bad.json: larger than 1048576 bytes (not a request file?)",
       [] { parseRequestJson(std::string(kMaxRequestBytes + 1, ' '), "bad.json"); });
+  // --- batch job lines (longmotion batch records these in the index and goes on)
+  auto line = [](const std::string& text) { parseBatchLine(text, 3, "jobs.jsonl:3", kBatchJson); };
+  add("batch job line", "malformed JSON", "jobs.jsonl:3: invalid JSON: parse error at line 1, column 11: syntax error while parsing object key - unexpected end of input; expected string literal",
+      [line] { line(R"({"id":"a",)"); });
+  add("batch job line", "NaN (not JSON)", "jobs.jsonl:3: invalid JSON: parse error at line 1, column 41: syntax error while parsing value - invalid literal; last read: '\"start\":[N'",
+      [line] { line(R"({"id":"a","room":1,"end":[1,1],"start":[NaN,1]})"); });
+  add("batch job line", "unknown key",
+      "jobs.jsonl:3: unknown key 'speed' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, snap, interp)",
+      [line] { line(R"({"id":"a","room":1,"start":[1,1],"end":[2,2],"speed":2})"); });
+  add("batch job line", "no id", "jobs.jsonl:3: id: missing (every line needs a unique \"id\")",
+      [line] { line(R"({"room":1,"start":[1,1],"end":[2,2]})"); });
+  add("batch job line", "id with a path", "jobs.jsonl:3: id: must be 1-100 characters of A-Z a-z 0-9 . _ - and not start with '.'",
+      [line] { line(R"({"id":"../a","room":1,"start":[1,1],"end":[2,2]})"); });
+  add("batch job line", "unknown output", "jobs.jsonl:3: outputs: unknown output 'png' (glb, json, npz, bvh)",
+      [line] { line(R"({"id":"a","room":1,"start":[1,1],"end":[2,2],"outputs":["png"]})"); });
+  add("batch job line", "no scene", "jobs.jsonl:3: give one of scene or room", [line] { line(R"({"id":"a","start":[1,1],"end":[2,2]})"); });
+  add("batch shard", "SLURM_ARRAY_TASK_ID not a number", "SLURM_ARRAY_TASK_ID: '1x' is not a non-negative integer", [] {
+    batchShardFromEnvironment([](const char* k) { return std::string(k) == "SLURM_ARRAY_TASK_ID" ? "1x" : "4"; }, 0);
+  });
+  add("batch shard", "Kubernetes index without --shards", "JOB_COMPLETION_INDEX is set but the shard count is not: give --shards N", [] {
+    batchShardFromEnvironment([](const char* k) { return std::string(k) == "JOB_COMPLETION_INDEX" ? "2" : nullptr; }, 0);
+  });
   // --- output files
   add("output file", "path is a directory", "%DIR%: is a directory", [] { writeFileAtomically(tmpDir(), "x"); });
   add("output file", "parent is a file", "%DIR%/file.txt/out.glb: cannot create directory %DIR%/file.txt: Not a directory", [] {
@@ -359,6 +382,16 @@ std::vector<Case> cases() {
   cli("CLI synthesize", "--action lie",
       "request: action lie is not supported by these weights: the training data has no lying motion (see models/README.md); use walk or sit",
       "synthesize --room 7 --start 0.5,4.63 --end 1.3,4.0 --action lie --out %DIR%/lie.glb");
+  cli("CLI batch", "--shard 4/4", "--shard: '4/4': the index must be below the count (shards are 0..N-1)",
+      "batch %DIR%/typo.json --out %DIR%/batch --shard 4/4");
+  cli("CLI batch", "--shard without a count", "--shard: '3' is not I/N (e.g. 0/4)", "batch %DIR%/typo.json --out %DIR%/batch --shard 3");
+  cli("CLI batch", "no --out", "batch: --out DIR is required", "batch %DIR%/typo.json");
+  cli("CLI batch", "missing job list", "%DIR%/missing.jsonl: cannot open file", "batch %DIR%/missing.jsonl --out %DIR%/batch");
+  cli("CLI batch", "--shards without an array index in the environment",
+      "--shards 4 needs an array index in the environment (SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX); give --shard I/N otherwise",
+      "batch %DIR%/typo.json --out %DIR%/batch --shards 4");
+  cli("CLI batch", "batch-merge of a folder without an index", "%DIR%: no index folder (run longmotion batch --out %DIR% first)", "batch-merge %DIR%");
+  cli("CLI batch", "batch-plan without scenes", "batch-plan: no scenes (give --scenes DIR and/or --rooms N)", "batch-plan --out %DIR%/plan.jsonl");
   cli("CLI inspect", "inspect bvh of a truncated file", "%DIR%/trunc.bvh: line 15: frame 1 has 0 of 3 values (file truncated?)", "inspect bvh %DIR%/trunc.bvh");
   cli("CLI inspect", "inspect scene of a directory", "%DIR%: not a regular file", "inspect scene %DIR%");
   cli("CLI inspect", "inspect body --smplx of a non-zip", "%DIR%/typo.json: not a zip file (no end-of-central-directory record)",
