@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "cli_run.h"
+#include "error_of.h"
 #include "longmotion/batch.h"
 
 namespace fs = std::filesystem;
@@ -27,16 +28,7 @@ std::string tmpDir(const std::string& name) {
 std::string slurp(const std::string& p) { return clirun::slurp(p); }
 void writeText(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
-// The message of what f throws ("" when it does not throw lm::Error).
-template <class F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing_errors::errorOf;
 
 EnvLookup envOf(std::map<std::string, std::string> vars) {
   return [vars](const char* k) -> const char* {

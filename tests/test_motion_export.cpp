@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include "error_of.h"
 #include "longmotion/atomic_write.h"
 #include "longmotion/mannequin.h"
 #include "longmotion/motion_export.h"
@@ -78,15 +79,7 @@ Eigen::Matrix<float, kJoints, 3, Eigen::RowMajor> jointsOf(const BodyParams& p0,
   return ws.joints;
 }
 
-template <class F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing_errors::errorOf;
 
 }  // namespace
 

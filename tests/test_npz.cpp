@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <random>
 
+#include "error_of.h"
 #include "longmotion/npz.h"
 #include "npz_writer.h"
 
@@ -54,15 +55,7 @@ bool throwsLmError(const Bytes& in, long long expected) {
   return false;
 }
 
-template <class F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const lm::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing_errors::errorOf;
 
 // LSB-first bit writer for hand-made deflate streams; Huffman codes are written MSB first.
 struct BitWriter {
