@@ -146,7 +146,7 @@ void usage() {
       "longmotion %s — long-term 3D human motion in 3D scenes (Wang et al., CVPR 2021)\n\n"
       "usage: longmotion COMMAND [options]   (COMMAND --help for its options)\n\ncommands:\n",
       LONGMOTION_VERSION);
-  for (auto& e : commands()) std::printf("  %-10s %s\n", e.name, e.help);
+  for (auto& e : commands()) std::printf("  %-12s %s\n", e.name, e.help);
 }
 
 }  // namespace
