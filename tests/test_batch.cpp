@@ -192,10 +192,12 @@ BOOST_AUTO_TEST_CASE(runs_resume_and_merge) {
   const std::string lost = first.begin()->first;
   fs::remove(all + "/" + lost);
   std::ofstream(s.indexPath, std::ios::app) << R"({"line": 3, "id": "to)";
+  writeText(all + "/" + lost + ".tmp4242", "half");
   s = runBatch(runOptions(jobs, all));
   BOOST_CHECK_EQUAL(s.skipped, 2);
   BOOST_CHECK_EQUAL(s.ok, 3);
   BOOST_CHECK(outputsOf(all) == first);
+  BOOST_CHECK(!fs::exists(all + "/" + lost + ".tmp4242"));
   // two shards in another folder, merged: every line once, outputs equal to the single run's
   const std::string sharded = dir + "/sharded";
   BatchMergeSummary m = [&] {

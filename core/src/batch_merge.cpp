@@ -159,6 +159,7 @@ std::string planBatchJobs(const BatchPlanOptions& o, int* count) {
     text += j.dump() + "\n";
     ++n;
   }
+  if (n == 0) throw Error("batch-plan: no request could be planned (no walkable routes of those lengths, or --walks 0 and no seats)");
   if (count) *count = n;
   return text;
 }

@@ -137,16 +137,33 @@ std::vector<ShardLine> parseShardLines(const std::vector<BatchLine>& lines, cons
   return out;
 }
 
-// Removes temporary files (<id>.<ext>.tmp<pid>) that a killed run of these ids left in dir.
+// Removes temporary files (<id>.<ext>.tmp<pid>, writeFileAtomically's names) that a killed run
+// of these ids left in dir.
 void removeLeftoverTemporaries(const std::string& dir, const std::set<std::string>& ids) {
+  const std::vector<std::string> exts = batchOutputExtensions(kBatchGlb | kBatchJson | kBatchNpz | kBatchBvh);
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    const size_t tmp = name.rfind(".tmp"), dot = tmp == std::string::npos ? tmp : name.rfind('.', tmp - 1);
-    if (dot == std::string::npos || !ids.count(name.substr(0, dot))) continue;
+    const size_t tmp = name.rfind(".tmp");
+    if (tmp == std::string::npos || tmp == 0 || name.find_first_not_of("0123456789", tmp + 4) != std::string::npos) continue;
+    const size_t dot = name.rfind('.', tmp - 1);
+    if (dot == std::string::npos || std::find(exts.begin(), exts.end(), name.substr(dot + 1, tmp - dot - 1)) == exts.end() ||
+        !ids.count(name.substr(0, dot)))
+      continue;
     std::error_code rm;
     fs::remove(e.path(), rm);
   }
+}
+
+// An earlier record of the line that needs no rerun: same id, the outputs the line asks for, all complete.
+bool alreadyDone(const ShardLine& s, const std::map<int, BatchRecord>& before, const std::string& dir) {
+  const auto it = before.find(s.src.line);
+  if (!s.job || it == before.end() || it->second.id != s.id) return false;
+  std::vector<std::string> exts;
+  for (const auto& [ext, bytes] : it->second.files) exts.push_back(ext);
+  std::vector<std::string> wanted = batchOutputExtensions(s.job->outputs);
+  std::sort(wanted.begin(), wanted.end());
+  return exts == wanted && batchOutputsComplete(it->second, dir);
 }
 
 // What every worker shares: the weights, the body, the scene cache.
@@ -309,10 +326,9 @@ BatchRunSummary runBatch(const BatchRunOptions& o, const std::function<void(cons
   std::vector<const ShardLine*> todo;
   std::set<std::string> ids;
   for (const ShardLine& s : lines) {
-    const auto it = before.find(s.src.line);
     if (s.job) ids.insert(s.id);
-    if (s.job && it != before.end() && it->second.id == s.id && batchOutputsComplete(it->second, o.outDir))
-      keep.push_back(it->second);
+    if (alreadyDone(s, before, o.outDir))
+      keep.push_back(before.at(s.src.line));
     else
       todo.push_back(&s);
   }

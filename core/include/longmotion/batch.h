@@ -142,8 +142,9 @@ struct BatchRunSummary {
 };
 /// Runs the shard's requests of the job list: loads the weights and the body once, prepares each
 /// scene once while it stays in the cache, synthesizes with `threads` workers and writes the
-/// outputs and the shard index (rewritten first with the records of the requests already complete,
-/// which are skipped; leftover temporary files of the shard's ids are removed). A bad line, a
+/// outputs and the shard index (rewritten first with the records of the requests already done:
+/// same id, the outputs the line asks for, each with its recorded size; those are skipped, and
+/// temporary files a killed run left for the shard's ids are removed). A bad line, a
 /// missing scene or a failed synthesis is recorded as failed with its message and the shard goes
 /// on; the motion JSON's metrics leave the timings out, so outputs do not depend on the machine.
 /// progress is called after each request (from one thread at a time). Throws lm::Error only for
@@ -180,7 +181,7 @@ struct BatchPlanOptions {
 /// The job list (JSONL text, one request per line, ids "<scene>-<kind>-<n>") of seeded start / end
 /// points sampled on each scene's walkable map as the evaluation's cases are (eval_cases.h),
 /// walks whose planned route gives the requested lengths and sits that end on a seat. Throws
-/// lm::Error for no scenes or an unusable scenes folder.
+/// lm::Error for no scenes, an unusable scenes folder or nothing planned.
 std::string planBatchJobs(const BatchPlanOptions& options, int* count = nullptr);
 
 }  // namespace lm
