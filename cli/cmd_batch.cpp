@@ -75,10 +75,6 @@ int batchCmd(const std::vector<std::string>& argv) {
   return s.failed > 0 ? 1 : 0;
 }
 
-}  // namespace lm::cli
-
-namespace lm::cli {
-
 int batchMergeCmd(const std::vector<std::string>& argv) {
   if (!argv.empty() && (argv[0] == "--help" || argv[0] == "-h")) {
     std::printf(
