@@ -64,6 +64,7 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM
+trap 'echo "test_slurm: FAILED: line $LINENO: $BASH_COMMAND" >&2' ERR
 
 # Two free TCP ports on 127.0.0.1 for slurmctld and slurmd.
 port_free() { ! (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null; }
