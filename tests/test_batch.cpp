@@ -254,4 +254,9 @@ BOOST_AUTO_TEST_CASE(cli_exit_codes) {
   r = clirun::run("batch-merge '" + dir + "/out' --jobs '" + dir + "/bad.jsonl'", "test_batch");
   BOOST_CHECK_EQUAL(r.code, 1);
   BOOST_CHECK(r.out.find("1 requests: 0 ok, 1 failed, 0 missing") != std::string::npos);
+  for (const char* help : {"batch --help", "batch-merge --help", "batch-plan --help"}) {
+    r = clirun::run(help, "test_batch");
+    BOOST_CHECK_EQUAL(r.code, 0);
+    BOOST_CHECK(r.out.rfind("usage: longmotion batch", 0) == 0);
+  }
 }
