@@ -37,6 +37,9 @@ int datasetBuild(const std::vector<std::string>& args);
 int demo(const std::vector<std::string>& args);
 int synthesizeCmd(const std::vector<std::string>& args);
 int inspectPoses(const std::vector<std::string>& args);
+int batchCmd(const std::vector<std::string>& args);
+int batchMergeCmd(const std::vector<std::string>& args);
+int batchPlanCmd(const std::vector<std::string>& args);
 }  // namespace lm::cli
 
 namespace {
@@ -126,6 +129,9 @@ const std::vector<Entry>& commands() {
   static const std::vector<Entry> t = {
       {"demo", lm::cli::demo, "the main job: a person walks across a generated room and sits on the sofa -> out/demo.glb"},
       {"synthesize", lm::cli::synthesizeCmd, "long-term motion in a scene: start, end, via points, walk or sit -> GLB, JSON, npz, BVH, filmstrip PNG"},
+      {"batch", lm::cli::batchCmd, "many requests from a JSONL job list, one shard of an array job -> DIR/<id>.*, DIR/index/"},
+      {"batch-merge", lm::cli::batchMergeCmd, "merge the shard indexes of a batch -> DIR/index.jsonl, DIR/summary.json, summary.md"},
+      {"batch-plan", lm::cli::batchPlanCmd, "a reproducible job list: seeded walks and sits in scene files and generated rooms"},
       {"inspect", inspect, "inspect an input (body, ...) and print a summary or --json"},
       {"train", train, "train a learned stage (pose-prior, ...): progress, CSV log, SVG curves, checkpoints"},
       {"bench", bench, "measure a stage (body, ...) and print --json timings"},
@@ -140,7 +146,7 @@ void usage() {
       "longmotion %s — long-term 3D human motion in 3D scenes (Wang et al., CVPR 2021)\n\n"
       "usage: longmotion COMMAND [options]   (COMMAND --help for its options)\n\ncommands:\n",
       LONGMOTION_VERSION);
-  for (auto& e : commands()) std::printf("  %-10s %s\n", e.name, e.help);
+  for (auto& e : commands()) std::printf("  %-12s %s\n", e.name, e.help);
 }
 
 }  // namespace
