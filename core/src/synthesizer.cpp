@@ -599,7 +599,26 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   // ---------------------------------------------------------------- optimization
   traceFrames("motion.networks", mf);
   auto t3 = Clock::now();
-  if (rq.optimize) {
+  // Matched walking is captured motion on a route with clearance: optimizing it would mostly slide
+  // its feet (toe skating 0.005 → 0.30 m/s before the foot lock). The optimizer works on the
+  // frames from the walk's last frame on (a sit-down and the seated end) and, where a walking
+  // frame puts the body into furniture (an arm swinging into a table, a turn beside a sofa), from
+  // half a second before the first such frame.
+  int free0 = 0;
+  if (res.walking) {
+    free0 = res.walking->frames - 1;
+    const std::vector<BodyParams> init = decodeMotionFrames(prior, mf, rq.beta);
+    for (int f = 0; f < free0; ++f) {
+      bodyForward(body, init[size_t(f)], ws, ForwardOptions{true});
+      bool inside = false;
+      for (int q = 0; q < body.numVertices() && !inside; q += 4) inside = ps.sdf.distance(ws.vertices.row(q).transpose()) < -0.01f;
+      if (inside) {
+        free0 = std::max(0, f - 15);
+        break;
+      }
+    }
+  }
+  if (rq.optimize && int(mf.size()) - free0 > 2) {
     report("optimize", 0.25);
     MotionProblem mp;
     mp.model = &body;
@@ -607,9 +626,10 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     mp.beta = rq.beta;
     mp.sdf = &ps.sdf;
     mp.contacts = &ps.contacts;
-    mp.frames = mf;
-    mp.anchors = res.subgoalFrames;
-    mp.contactParts = res.contactParts;
+    mp.frames.assign(mf.begin() + free0, mf.end());
+    for (int a : res.subgoalFrames)
+      if (a >= free0) mp.anchors.push_back(a - free0);
+    mp.contactParts.assign(res.contactParts.begin() + free0, res.contactParts.end());
     int total = 0;
     for (const auto& st : rq.optimizer.stages) total += st.iterations;
     int done = 0;
@@ -621,7 +641,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     res.after = o.after;
     res.history = std::move(o.history);
     res.optimizerProfile = o.profile;
-    mf = std::move(o.frames);
+    std::copy(o.frames.begin(), o.frames.end(), mf.begin() + free0);
     traceFrames("motion.optimized", mf);
   }
   res.seconds.optimize = since(t3);
