@@ -150,7 +150,8 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "         [--beta b0,...] [--seed N]\n"
         "         [--out motion.glb] [--motion-json FILE] [--npz FILE] [--bvh FILE] [--png FILE] [--no-subgoals]\n"
         "         [--film FILE.png [--film-frames N]]\n"
-        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--locomotion L] [--snap M] [--interp] [--json]\n"
+        "         [--models DIR] [--model ours|paper] [--candidates K] [--no-optimize] [--no-foot-lock] [--locomotion L] [--snap M]\n"
+        "         [--steps \"sit@x,z[:s]; walk@x,z; ...\"] [--interp] [--json]\n"
         "         [--stages \"it,lr,contact,collision,smooth,foot;...\"]   (default \"20,0.01,1,2,5,0;50,0.01,0.5,1,5,3\";\n"
         "         the reference's: \"20,0.02,2,2,0.5,0;50,0.02,1,1,0.5,1\")\n"
         "  A person walks from start to end around the furniture (route planned on the walkable floor;\n"
@@ -159,6 +160,9 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
         "  +Y, 0 = facing +Z, 90 = facing +X. Generated rooms use parametric furniture (reproducible\n"
         "  on a fresh clone). --interp replaces the networks by linear interpolation (baseline).\n"
         "  --no-foot-lock skips the last stage (planted feet held, swing feet lifted, leg IK).\n"
+        "  --steps runs a script instead of --end / --action: each step starts where the previous one ended;\n"
+        "  walk@x,z walks there, sit@x,z:S sits on the seat nearest (x, z) for S seconds (default 3) and\n"
+        "  stands up when a step follows (lie is refused: no lying data). --json adds \"steps\".\n"
         "  --locomotion matching (default: the route walked with captured walking, motion matching) or\n"
         "  networks (the paper: sub-goal bodies every 2 s, RouteNet + PoseNet between them).\n"
         "  --snap M: start, via and end points up to M m (default 0.3, 0 = strict) off the walkable area\n"
@@ -174,7 +178,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   }
   Args a(argv, {"json", "no-optimize", "no-foot-lock", "interp", "no-subgoals"},
          {"scene", "up", "scale", "room", "start", "end", "via", "action", "beta", "seed", "out", "motion-json", "npz", "bvh", "png",
-          "models", "model", "candidates", "stages", "request", "film", "film-frames", "snap", "locomotion"},
+          "models", "model", "candidates", "stages", "request", "film", "film-frames", "snap", "locomotion", "steps"},
          "synthesize");
   // --request FILE.json first; every flag given overrides the file.
   RequestFile rf;
@@ -182,8 +186,8 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   const bool flagScene = a.has("scene") || a.has("room");
   if (flagScene ? a.has("scene") == a.has("room") : bool(rf.scene) == bool(rf.room))
     throw Error("synthesize: give exactly one of --scene FILE or --room SEED");
-  if ((!a.has("start") && !rf.hasStart) || (!a.has("end") && !rf.hasEnd))
-    throw Error("synthesize: --start x,z and --end x,z are required");
+  if ((!a.has("start") && !rf.hasStart) || (!a.has("end") && !a.has("steps") && !rf.hasEnd))
+    throw Error("synthesize: --start x,z and --end x,z (or --steps) are required");
   SynthesisRequest rq = rf.request;
   if (a.has("start")) parsePoint(a, "start", rq.start, &rq.startHeadingDeg);
   if (a.has("end")) parsePoint(a, "end", rq.end, &rq.endHeadingDeg);
@@ -199,6 +203,7 @@ int synthesizeCmd(const std::vector<std::string>& argv) {
   if (a.has("no-optimize")) rq.optimize = false;
   if (a.has("no-foot-lock")) rq.footLock = false;
   if (a.has("locomotion")) rq.locomotion = parseLocomotion(a.get("locomotion"), "--locomotion");
+  if (a.has("steps")) rq.steps = parseSteps(a.get("steps"), "--steps");
   if (a.has("snap")) rq.snap = float(a.number("snap", 0.3, 0, 2));
   if (a.has("interp")) rq.useNetworks = false;
   if (a.has("stages")) {

@@ -300,7 +300,7 @@ std::vector<Case> cases() {
       [] { parseRequestJson("{", "bad.json"); });
   add("request JSON", "not an object", "bad.json: a request must be a JSON object, not array", [] { parseRequestJson("[1,2]", "bad.json"); });
   add("request JSON", "unknown key",
-      "bad.json: unknown key 'strat' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp)",
+      "bad.json: unknown key 'strat' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp, steps)",
       [] { parseRequestJson(R"({"strat":[0,0]})", "bad.json"); });
   add("request JSON", "number overflowing to infinity (1e999)", "bad.json: invalid JSON: number overflow parsing '1e999'",
       [] { parseRequestJson(R"({"start":[1e999,0]})", "bad.json"); });
@@ -331,7 +331,7 @@ std::vector<Case> cases() {
   add("batch job line", "NaN (not JSON)", "jobs.jsonl:3: invalid JSON: parse error at line 1, column 41: syntax error while parsing value - invalid literal; last read: '\"start\":[N'",
       [line] { line(R"({"id":"a","room":1,"end":[1,1],"start":[NaN,1]})"); });
   add("batch job line", "unknown key",
-      "jobs.jsonl:3: unknown key 'speed' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp)",
+      "jobs.jsonl:3: unknown key 'speed' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp, steps)",
       [line] { line(R"({"id":"a","room":1,"start":[1,1],"end":[2,2],"speed":2})"); });
   add("batch job line", "no id", "jobs.jsonl:3: id: missing (every line needs a unique \"id\")",
       [line] { line(R"({"room":1,"start":[1,1],"end":[2,2]})"); });
@@ -365,9 +365,15 @@ std::vector<Case> cases() {
   cli("CLI synthesize", "--scale nan", "--scale: 'nan' is not a finite number", "synthesize --scene x.obj --scale nan --start 1,1 --end 2,2");
   cli("CLI synthesize", "missing scene file", "missing.glb: cannot open file", "synthesize --scene missing.glb --start 1,1 --end 2,2");
   cli("CLI synthesize", "--request with an unknown key",
-      "%DIR%/typo.json: unknown key 'ned' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp)",
+      "%DIR%/typo.json: unknown key 'ned' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp, steps)",
       "synthesize --request %DIR%/typo.json");
-  cli("CLI synthesize", "--request without start", "synthesize: --start x,z and --end x,z are required", "synthesize --request %DIR%/nostart.json");
+  cli("CLI synthesize", "--steps with an unknown kind", "--steps: step 2 'jump@1,2': unknown kind 'jump' (walk, sit or lie)",
+      "synthesize --room 7 --start 3,3.5 --steps \"walk@2,2; jump@1,2\"");
+  cli("CLI synthesize", "--steps with seconds out of range", "--steps: step 1 'sit@1.35,5.75:90': seconds must be a number within [0, 60]",
+      "synthesize --room 7 --start 3,3.5 --steps sit@1.35,5.75:90");
+  cli("CLI synthesize", "--steps with a lying step", "request: step 1 (lie): lying is not supported by the committed motion database (no lie-down transitions yet); use walk or sit steps",
+      "synthesize --room 7 --start 3,3.5 --steps lie@1.35,5.75:3");
+  cli("CLI synthesize", "--request without start", "synthesize: --start x,z and --end x,z (or --steps) are required", "synthesize --request %DIR%/nostart.json");
   cli("CLI synthesize", "start inside furniture",
       "request: start (1.30, 1.00) is not walkable (inside or within the body radius of an obstacle, or off the floor); the nearest walkable point (0.88, 1.02) is 0.43 m away",
       "synthesize --room 7 --start 1.3,1 --end 2.9,1.0 --out %DIR%/unwalkable.glb");

@@ -266,9 +266,22 @@ Eigen::Vector2f point2(const val& a, const std::string& what) {
 lm::SynthesisRequest parseRequest(const val& q) {
   lm::SynthesisRequest r;
   r.start = point2(q["start"], "start");
-  r.end = point2(q["end"], "end");
+  const val steps = q["steps"];
+  if (steps.isString()) {
+    r.steps = lm::parseSteps(steps.as<std::string>(), "request: steps");
+  } else if (!steps.isUndefined() && !steps.isNull()) {  // [{action, at, seconds?}], checked by index.mjs
+    const int n = steps["length"].as<int>();
+    for (int i = 0; i < n; ++i) {
+      lm::SynthesisStep st;
+      st.kind = lm::parseEndAction(steps[i]["action"].as<std::string>(), "request: steps[" + std::to_string(i) + "].action");
+      st.at = point2(steps[i]["at"], "steps[" + std::to_string(i) + "].at");
+      if (steps[i]["seconds"].isNumber()) st.seconds = steps[i]["seconds"].as<float>();
+      r.steps.push_back(st);
+    }
+  }
+  if (r.steps.empty()) r.end = point2(q["end"], "end");
   if (q["start"]["length"].as<int>() >= 3) r.startHeadingDeg = q["start"][2].as<float>();
-  if (q["end"]["length"].as<int>() >= 3) r.endHeadingDeg = q["end"][2].as<float>();
+  if (r.steps.empty() && q["end"]["length"].as<int>() >= 3) r.endHeadingDeg = q["end"][2].as<float>();
   const val via = q["via"];
   if (!via.isUndefined() && !via.isNull()) {
     const int n = via["length"].as<int>();

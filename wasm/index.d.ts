@@ -40,14 +40,25 @@ export class LongMotionError extends Error {
 }
 
 export type Point = [x: number, z: number];
+
+export interface Step {
+  action: 'walk' | 'sit' | 'lie';
+  /** sit / lie: near the seat or bed to use */
+  at?: Point;
+  /** walk: where to go */
+  to?: Point;
+  /** sit / lie: time held, [0, 60] s (default 3) */
+  seconds?: number;
+}
 export type PointHeading = [x: number, z: number] | [x: number, z: number, headingDeg: number];
 export type EndAction = 'walk' | 'sit' | 'lie';
 
 export interface SynthesisRequest {
   /** start floor point, optional facing (default: along the route) */
   start: PointHeading;
-  /** end floor point (sit: near the seat to use), optional facing (walk only; default: along the arrival) */
-  end: PointHeading;
+  /** end floor point (sit: near the seat to use), optional facing (walk only; default: along the
+   *  arrival); required unless steps are given */
+  end?: PointHeading;
   /** points the route passes through (at most 64) */
   via?: Point[];
   /** default 'walk' */
@@ -65,6 +76,10 @@ export interface SynthesisRequest {
   /** 'matching' (default): the route walked with captured walking (motion matching); 'networks':
    *  the paper's sub-goal bodies every 2 s with RouteNet + PoseNet between them. */
   locomotion?: 'matching' | 'networks';
+  /** A script instead of end / action: each step starts where the previous one ended (walk to a
+   *  point, sit on the seat nearest a point for `seconds` and stand up when a step follows). The
+   *  CLI grammar as a string ("sit@1.3,5.7:2; walk@2.8,3") or step objects. */
+  steps?: string | Step[];
   /** start / via / end points up to this many metres off the walkable area move onto it (default 0.3, 0 = strict) */
   snap?: number;
   /** linear interpolation between sub-goal bodies instead of the networks (baseline; default false) */
@@ -160,6 +175,9 @@ export interface SynthesisMetrics {
   locomotion: 'matching' | 'networks';
   /** the motion matcher's counts (locomotion 'matching') */
   walking?: { frames: number; searches: number; switches: number; end_correction_m: number };
+  /** per script step (request.steps) */
+  steps?: { kind: 'walk' | 'sit' | 'lie'; frames: [number, number]; success: boolean; goal_err_m: number;
+            seated_frame?: number; sit_gluteus_sdf_m?: number }[];
   /** the foot-lock stage's counts (when it ran) */
   foot_lock?: { contact_runs: number; swings_lifted: number; unreached: number; max_displacement_m: number };
   /** request points moved onto the walkable area (request.snap) */

@@ -173,14 +173,37 @@ function checkPoint(p, what, allowHeading) {
   return out;
 }
 
-const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'locomotion', 'snap', 'interp', 'scene']);
+const requestKeys = new Set(['start', 'end', 'via', 'action', 'beta', 'seed', 'candidates', 'optimize', 'footLock', 'locomotion', 'snap', 'interp', 'scene', 'steps']);
+
+// A script: the CLI grammar as a string ("sit@x,z:s; walk@x,z"; the core checks it), or
+// [{ action: 'walk' | 'sit' | 'lie', at | to: [x, z], seconds? }].
+function checkSteps(steps) {
+  if (typeof steps === 'string') return steps;
+  if (!Array.isArray(steps) || steps.length === 0) fail(`request: steps must be a non-empty array of { action, at | to, seconds? } or a string like "sit@1,2:3; walk@3,1", got ${describe(steps)}`);
+  if (steps.length > 32) fail(`request: steps has ${steps.length} steps (at most 32)`);
+  return steps.map((s, i) => {
+    if (s === null || typeof s !== 'object' || Array.isArray(s)) fail(`request: steps[${i}] must be an object { action, at | to, seconds? }, got ${describe(s)}`);
+    for (const k of Object.keys(s)) if (!['action', 'at', 'to', 'seconds'].includes(k)) fail(`request: steps[${i}]: unknown field '${k}' (action, at, to, seconds)`);
+    if (s.action !== 'walk' && s.action !== 'sit' && s.action !== 'lie') fail(`request: steps[${i}].action must be 'walk', 'sit' or 'lie', got ${describe(s.action)}`);
+    const p = s.at !== undefined ? s.at : s.to;
+    if (p === undefined) fail(`request: steps[${i}] needs at (sit, lie) or to (walk)`);
+    const out = { action: s.action, at: checkPoint(p, `steps[${i}].${s.at !== undefined ? 'at' : 'to'}`, false) };
+    if (s.seconds !== undefined) {
+      if (!finite(s.seconds) || s.seconds < 0 || s.seconds > 60) fail(`request: steps[${i}].seconds must be a number in [0, 60], got ${describe(s.seconds)}`);
+      out.seconds = s.seconds;
+    }
+    return out;
+  });
+}
 
 function normalizeRequest(q) {
   if (q === null || typeof q !== 'object' || Array.isArray(q)) fail(`request: must be an object { start, end, ... }, got ${describe(q)}`);
   for (const k of Object.keys(q)) if (!requestKeys.has(k)) fail(`request: unknown field '${k}' (known: ${[...requestKeys].join(', ')})`);
   if (q.start === undefined) fail('request: start [x, z, headingDeg?] is required');
-  if (q.end === undefined) fail('request: end [x, z, headingDeg?] is required');
-  const r = { start: checkPoint(q.start, 'start', true), end: checkPoint(q.end, 'end', true) };
+  if (q.end === undefined && q.steps === undefined) fail('request: end [x, z, headingDeg?] (or steps) is required');
+  const r = { start: checkPoint(q.start, 'start', true) };
+  if (q.end !== undefined) r.end = checkPoint(q.end, 'end', true);
+  if (q.steps !== undefined) r.steps = checkSteps(q.steps);
   if (q.via !== undefined && q.via !== null) {
     if (!Array.isArray(q.via)) fail(`request: via must be an array of [x, z] points, got ${describe(q.via)}`);
     if (q.via.length > 64) fail(`request: via has ${q.via.length} points (at most 64)`);

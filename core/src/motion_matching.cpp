@@ -288,8 +288,10 @@ LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<Flo
   Eigen::Quaternionf offR = Eigen::Quaternionf::Identity();
   const float decayPerFrame = float(pm::exp(-0.69314718 / (double(o.blendHalflife) * kFps)));
   float decay = 0.f;
-  const int maxFrames = std::max(2, int(o.maxSeconds * kFps));
-  int settled = 0;
+  // a walk that has not settled by then ends (and is moved onto the end): at least 0.4 m/s plus
+  // 6 s for starting, stopping and turning
+  const int maxFrames = std::max(2, int(std::min(o.maxSeconds, L / 0.4f + 6.f) * kFps));
+  int settled = 0, near = 0;
 
   // the output of the frame playing now, offsets applied
   auto outputOf = [&](int f, float w, Eigen::Matrix<float, kPoseLatent, 1>& lat, float& hr, Mat3& tilt) {
@@ -393,6 +395,9 @@ LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<Flo
     const float rootSpeed = FloorXZ(x[1 + 6 + kPoseLatent], x[2 + 6 + kPoseLatent]).norm() * H * kFps;
     settled = (L - s < 0.05f && (P - path.at(L)).norm() < 0.08f && rootSpeed < 0.25f) ? settled + 1 : 0;
     if (settled >= 10 && int(res.frames.size()) >= 2) break;
+    // within 15 cm of the end: at most 2.5 s more to stop and turn (stepping on the spot ends)
+    near = (P - path.at(L)).norm() < 0.15f ? near + 1 : near;
+    if (near >= 75) break;
   }
   // end exactly at the route's end (and its end heading, when given): the residual is eased in
   // over the last second

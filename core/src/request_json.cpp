@@ -119,6 +119,34 @@ RequestFile parseRequestJson(const std::string& text, const std::string& what) {
       r.optimize = rd.boolean(v, key);
     } else if (key == "foot_lock") {
       r.footLock = rd.boolean(v, key);
+    } else if (key == "steps") {
+      // [{"action": "sit", "at": [x, z], "seconds": 3}, {"action": "walk", "to": [x, z]}, ...]
+      if (!v.is_array() || v.empty()) rd.fail(key, "must be a non-empty array of {action, at | to, seconds?} objects");
+      if (v.size() > 32) rd.fail(key, std::to_string(v.size()) + " steps given, at most 32 allowed");
+      r.steps.clear();
+      for (size_t i = 0; i < v.size(); ++i) {
+        const std::string k = "steps[" + std::to_string(i) + "]";
+        const json& o = v[i];
+        if (!o.is_object()) rd.fail(k, "must be an object {action, at | to, seconds?}");
+        SynthesisStep st;
+        bool point = false;
+        for (const auto& [sk, sv] : o.items()) {
+          if (sk == "action") {
+            if (!sv.is_string()) rd.fail(k + ".action", "must be \"walk\", \"sit\" or \"lie\"");
+            st.kind = parseEndAction(sv.get<std::string>(), what + ": " + k + ".action");
+          } else if (sk == "at" || sk == "to") {
+            st.at = rd.point(sv, k + "." + sk, nullptr);
+            point = true;
+          } else if (sk == "seconds") {
+            st.seconds = float(rd.ranged(sv, k + ".seconds", 0, 60));
+          } else {
+            rd.fail(k, "unknown key '" + sk.substr(0, 40) + "' (action, at, to, seconds)");
+          }
+        }
+        if (!point) rd.fail(k, "needs \"at\" (sit, lie) or \"to\" (walk)");
+        r.steps.push_back(st);
+      }
+      rf.hasEnd = true;  // a script needs no end
     } else if (key == "locomotion") {
       if (!v.is_string()) rd.fail(key, "must be \"matching\" or \"networks\"");
       r.locomotion = parseLocomotion(v.get<std::string>(), what + ": locomotion");
@@ -130,7 +158,7 @@ RequestFile parseRequestJson(const std::string& text, const std::string& what) {
       std::string k = key.substr(0, 40);
       for (char& c : k) if (static_cast<unsigned char>(c) < 32) c = '?';
       throw Error(what + ": unknown key '" + k +
-                  "' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp)");
+                  "' (scene, room, up, scale, start, end, via, action, beta, seed, candidates, optimize, foot_lock, locomotion, snap, interp, steps)");
     }
   }
   if (rf.scene && rf.room) throw Error(what + ": give exactly one of scene or room");

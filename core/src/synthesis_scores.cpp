@@ -47,6 +47,19 @@ std::string synthesisSummaryJson(const std::string& sceneName, const SynthesisRe
                               {"moved_m", r4(q.movedM)}});
   }
   j["locomotion"] = locomotionName(rq.locomotion);
+  if (!res.steps.empty()) {
+    j["steps"] = nlohmann::json::array();
+    for (size_t i = 0; i < res.steps.size(); ++i) {
+      const SynthesisResult::Step& st = res.steps[i];
+      nlohmann::json o = {{"kind", endActionName(st.kind)}, {"frames", {st.first, st.last}}};
+      if (i < sc.steps.size()) {
+        o["success"] = sc.steps[i].success;
+        o["goal_err_m"] = r4(sc.steps[i].goalErrM);
+        if (st.seatedFrame >= 0) o["seated_frame"] = st.seatedFrame, o["sit_gluteus_sdf_m"] = r4(sc.steps[i].sitGluteusSdf);
+      }
+      j["steps"].push_back(o);
+    }
+  }
   if (res.walking)
     j["walking"] = {{"frames", res.walking->frames}, {"searches", res.walking->searches}, {"switches", res.walking->switches},
                     {"end_correction_m", r4(res.walking->endCorrectionM)}};
@@ -85,6 +98,20 @@ SynthesisScores scoreSynthesis(const BodyModel& body, const PreparedScene& ps, c
     s.sitSuccess = c.success;
     s.sitGluteusSdf = c.minSdf;
   }
+  for (const SynthesisResult::Step& st : res.steps) {
+    SynthesisScores::Step q;
+    if (st.seatedFrame >= 0) {
+      const SitCheck c = sitCheck(ps.sdf, pm.vertices[size_t(st.seatedFrame)], body.contactParts.at("gluteus"), floorY);
+      q.success = c.success;
+      q.sitGluteusSdf = c.minSdf;
+      q.goalErrM = goalErrorM(pm.joints[size_t(st.seatedFrame)].row(0).transpose(), st.target);
+    } else {
+      q.goalErrM = goalErrorM(pm.joints[size_t(st.last)].row(0).transpose(), st.target);
+      q.success = q.goalErrM < 0.1;
+    }
+    s.steps.push_back(q);
+  }
+  if (!res.steps.empty() && !res.sit) s.goalErrM = s.steps.back().goalErrM;
   return s;
 }
 

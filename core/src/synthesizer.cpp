@@ -3,6 +3,7 @@
 #include "longmotion/synthesizer.h"
 
 #include "longmotion/retrieval.h"
+#include "synthesis_internal.h"
 #include "longmotion/seated_pose.h"
 #include "longmotion/portable_math.h"
 #include "longmotion/trace.h"
@@ -157,6 +158,11 @@ void validateRequest(const SynthesisRequest& r) {
   if (r.candidates < 1 || r.candidates > 64) bad("candidates", "must be within 1..64");
   if (r.maxSegments < 1 || r.maxSegments > 1000) bad("maxSegments", "must be within 1..1000");
   if (!(r.snap >= 0 && r.snap <= 2)) bad("snap", "must be within [0, 2] m");
+  if (r.steps.size() > 32) bad("steps", "has more than 32 steps");
+  for (size_t i = 0; i < r.steps.size(); ++i) {
+    if (!finite2(r.steps[i].at)) bad("step " + std::to_string(i + 1), "point is not a finite (x, z)");
+    if (!(r.steps[i].seconds >= 0 && r.steps[i].seconds <= 60)) bad("step " + std::to_string(i + 1), "seconds must be within [0, 60]");
+  }
 }
 
 const Affordance* nearestSeat(const Scene& scene, const Eigen::Vector2f& p, float maxDistance) {
@@ -191,6 +197,7 @@ SynthesisResult synthesize(const SynthesisModels& models, const PreparedScene& p
 SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScene& ps, const BodyModel& body,
                                const SynthesisRequest& rq, const SegmentMethod& method, const SynthesisProgress& progress) {
   validateRequest(rq);
+  if (!rq.steps.empty()) return synthesizeSteps(models, ps, body, rq, progress);
   if (!models.prior || !models.cvae) throw Error("synthesize: models are not loaded");
   if (!method.predict) throw Error("synthesize: segment method '" + method.name + "' has no predictor");
   const auto t0 = Clock::now();
@@ -443,17 +450,13 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
       // lowered so that the captured seated frame's gluteus rests on the seat top
       const BodyVec& seated = goalBodies.back();
       const Vec3 pelvis = rest + seated.segment<3>(0);
-      const FloorXZ at(pelvis.x(), pelvis.z());
       float height = pelvis.y() - floorY;
-      for (int pass = 0; pass < 2; ++pass) {
-        sitDown = placeTransition(*models.motion, TransitionKind::SitDown, at, sit->headingDeg * kRadPerDeg, height, floorY, rest);
-        bodyForward(body, bodyParamsOf(sitDown.back().data(), prior, rq.beta), ws, ForwardOptions{true});
-        float gluteLow = 1e9f;
-        for (int q : glute) gluteLow = std::min(gluteLow, ws.vertices(q, 1));
-        height += sit->seatHeight - gluteLow;
-      }
+      sitDown = detail::placeOnSeat(*models.motion, TransitionKind::SitDown, body, prior, rq.beta, *sit,
+                                    FloorXZ(pelvis.x(), pelvis.z()), height, floorY, rest, ws);
+      // the walk ends where the sit-down starts (facing as it does) when that point is walkable;
+      // else at the seat's approach point, the difference eased out over the sit-down
       const FloorXZ from(sitDown.front()[0] + rest.x(), sitDown.front()[2] + rest.z());
-      if ((from - route.back()).norm() > 0.01f) route.push_back(from);
+      if (ps.walk.walkableAt(from.x(), from.y())) route.back() = from;
       lo.endHeadingRad = headingOf<float>(rot6dToMatrix<float>(sitDown.front().data() + 3));
     }
     const LocomotionResult lr = matchLocomotion(*models.motion, route, floorY, rest, lo);
@@ -607,41 +610,17 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   int free0 = 0;
   if (res.walking) {
     free0 = res.walking->frames - 1;
-    const std::vector<BodyParams> init = decodeMotionFrames(prior, mf, rq.beta);
-    for (int f = 0; f < free0; ++f) {
-      bodyForward(body, init[size_t(f)], ws, ForwardOptions{true});
-      bool inside = false;
-      for (int q = 0; q < body.numVertices() && !inside; q += 4) inside = ps.sdf.distance(ws.vertices.row(q).transpose()) < -0.01f;
-      if (inside) {
-        free0 = std::max(0, f - 15);
-        break;
-      }
-    }
+    const int pen = detail::firstPenetratingFrame(decodeMotionFrames(prior, mf, rq.beta), free0, body, ps.sdf, ws);
+    if (pen >= 0) free0 = std::max(0, pen - 15);
   }
   if (rq.optimize && int(mf.size()) - free0 > 2) {
     report("optimize", 0.25);
-    MotionProblem mp;
-    mp.model = &body;
-    mp.prior = &prior;
-    mp.beta = rq.beta;
-    mp.sdf = &ps.sdf;
-    mp.contacts = &ps.contacts;
-    mp.frames.assign(mf.begin() + free0, mf.end());
-    for (int a : res.subgoalFrames)
-      if (a >= free0) mp.anchors.push_back(a - free0);
-    mp.contactParts.assign(res.contactParts.begin() + free0, res.contactParts.end());
-    int total = 0;
-    for (const auto& st : rq.optimizer.stages) total += st.iterations;
-    int done = 0;
-    MotionOptimizerResult o = optimizeMotion(mp, rq.optimizer, [&](const MotionEnergies&) {
-      ++done;
-      report("optimize", 0.25 + 0.74 * double(done) / std::max(1, total));
-    });
+    MotionOptimizerResult o = detail::optimizeRange(mf, free0, int(mf.size()) - 1, res.subgoalFrames, res.contactParts, body, prior, ps,
+                                                    rq, [&](double f) { report("optimize", 0.25 + 0.74 * f); });
     res.before = o.before;
     res.after = o.after;
     res.history = std::move(o.history);
     res.optimizerProfile = o.profile;
-    std::copy(o.frames.begin(), o.frames.end(), mf.begin() + free0);
     traceFrames("motion.optimized", mf);
   }
   res.seconds.optimize = since(t3);
@@ -662,5 +641,61 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   report("done", 1.0);
   return res;
 }
+
+namespace detail {
+
+std::vector<BodyVec> placeOnSeat(const MotionDatabase& db, TransitionKind kind, const BodyModel& body, const PosePrior& prior,
+                                 const Eigen::Matrix<float, kBetas, 1>& beta, const SitTarget& seat, const FloorXZ& at,
+                                 float& height, float floorY, const Vec3& rest, BodyWorkspace& ws) {
+  const std::vector<int>& glute = body.contactParts.at("gluteus");
+  std::vector<BodyVec> frames;
+  for (int pass = 0; pass < 2; ++pass) {
+    frames = placeTransition(db, kind, at, seat.headingDeg * kRadPerDeg, height, floorY, rest);
+    const BodyVec& seated = kind == TransitionKind::SitDown ? frames.back() : frames.front();
+    bodyForward(body, bodyParamsOf(seated.data(), prior, beta), ws, ForwardOptions{true});
+    float gluteLow = 1e9f;
+    for (int q : glute) gluteLow = std::min(gluteLow, ws.vertices(q, 1));
+    height += seat.seatHeight - gluteLow;
+  }
+  frames = placeTransition(db, kind, at, seat.headingDeg * kRadPerDeg, height, floorY, rest);
+  return frames;
+}
+
+int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const BodyModel& body, const SceneSDF& sdf,
+                          BodyWorkspace& ws) {
+  for (int f = 0; f < std::min(end, int(frames.size())); ++f) {
+    bodyForward(body, frames[size_t(f)], ws, ForwardOptions{true});
+    for (int q = 0; q < body.numVertices(); q += 4)
+      if (sdf.distance(ws.vertices.row(q).transpose()) < -0.01f) return f;
+  }
+  return -1;
+}
+
+MotionOptimizerResult optimizeRange(std::vector<MotionFrame>& mf, int a, int b, const std::vector<int>& anchors,
+                                    const std::vector<std::uint32_t>& contactParts, const BodyModel& body,
+                                    const PosePrior& prior, const PreparedScene& ps, const SynthesisRequest& rq,
+                                    const std::function<void(double)>& progress) {
+  MotionProblem mp;
+  mp.model = &body;
+  mp.prior = &prior;
+  mp.beta = rq.beta;
+  mp.sdf = &ps.sdf;
+  mp.contacts = &ps.contacts;
+  mp.frames.assign(mf.begin() + a, mf.begin() + b + 1);
+  for (int k : anchors)
+    if (k >= a && k <= b) mp.anchors.push_back(k - a);
+  mp.contactParts.assign(contactParts.begin() + a, contactParts.begin() + b + 1);
+  int total = 0;
+  for (const auto& st : rq.optimizer.stages) total += st.iterations;
+  int done = 0;
+  MotionOptimizerResult o = optimizeMotion(mp, rq.optimizer, [&](const MotionEnergies&) {
+    ++done;
+    if (progress) progress(double(done) / std::max(1, total));
+  });
+  std::copy(o.frames.begin(), o.frames.end(), mf.begin() + a);
+  return o;
+}
+
+}  // namespace detail
 
 }  // namespace lm

@@ -79,6 +79,11 @@ test('malformed requests throw with clear messages; planner errors match the CLI
     [{ start: [1, 1], end: [1, 1], footLock: 1 }, /request: footLock must be a boolean/],
     [{ start: [1, 1], end: [1, 1], snap: 5 }, /request: snap must be a number of metres in \[0, 2\]/],
     [{ start: [1, 1], end: [1, 1], stat: [0, 0] }, /request: unknown field 'stat'/],
+    [{ start: [1, 1], end: [1, 1], locomotion: 'fly' }, /request: locomotion must be 'matching' or 'networks', got 'fly'/],
+    [{ start: [1, 1], steps: [] }, /request: steps must be a non-empty array/],
+    [{ start: [1, 1], steps: [{ action: 'sit' }] }, /request: steps\[0\] needs at/],
+    [{ start: [1, 1], steps: [{ action: 'sit', at: [1, 2], seconds: 99 }] }, /request: steps\[0\]\.seconds must be a number in \[0, 60\]/],
+    [{ start: [1, 1], steps: 'jump@1,2' }, /request: steps: step 1 'jump@1,2': unknown kind 'jump'/],
   ];
   for (const [q, re] of bad) assert.throws(() => lm.synthesize(q), clearError(re), JSON.stringify(q));
   assert.throws(() => lm.synthesize(shortRequest, { onProgress: 3 }), clearError(/onProgress must be a function/));

@@ -192,6 +192,27 @@ test('weights from bytes (the browser path) load; bad weights throw', { skip: no
   await assert.rejects(create({ weights: { prior: route, route, pose, cvae } }), (e) => e.name === 'LongMotionError' && /pose_prior/.test(e.message));
 });
 
+test('a script (sit, walk, sit) gives the same motion as the CLI, as a string and as step objects', { skip: noWeights }, async () => {
+  const room = lm.generateRoom(7);
+  const script = 'sit@1.35,5.75:1; walk@2.8,3.0; sit@1.46,1.23:1';
+  const r = room.synthesize({ start: [3.0, 3.5], steps: script });
+  assert.equal(r.metrics.steps.length, 3);
+  for (const s of r.metrics.steps) assert.ok(s.success, JSON.stringify(s));
+  const objects = [{ action: 'sit', at: [1.35, 5.75], seconds: 1 }, { action: 'walk', to: [2.8, 3.0] }, { action: 'sit', at: [1.46, 1.23], seconds: 1 }];
+  const r2 = room.synthesize({ start: [3.0, 3.5], steps: objects });
+  assert.equal(r2.frames, r.frames);
+  assert.deepEqual(Array.from(r2.params.pose), Array.from(r.params.pose));
+  // the native CLI gives the same motion bit for bit
+  const dir = mkdtempSync(path.join(os.tmpdir(), 'lm-steps-'));
+  const out = path.join(dir, 'motion.json');
+  await runCli(['synthesize', '--room', '7', '--start', '3.0,3.5', '--steps', script, '--motion-json', out, '--out', path.join(dir, 'm.glb')]);
+  const native = JSON.parse(readFileSync(out, 'utf8'));
+  assert.equal(native.frames, r.frames);
+  const d = paramDiff(native, r);
+  assert.equal(d.n, 0, d.first);
+  r.dispose(); r2.dispose(); room.dispose();
+});
+
 test('sit on the sofa by the door', { skip: noWeights }, () => {
   const room = lm.generateRoom(defaultRoom);
   const sofa = room.info.seats.find((s) => room.info.objects[s.object].category === 'sofa' && s.center[2] > 5);

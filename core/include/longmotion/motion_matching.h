@@ -96,7 +96,9 @@ struct LocomotionOptions {
   float headingPull = 0.04f;     ///< per frame: the fraction of the heading error to the route removed
   std::optional<float> startHeadingRad;  ///< none: along the route
   std::optional<float> endHeadingRad;    ///< none: as the walk arrives
-  float maxSeconds = 120;        ///< a walk that has not arrived by then ends there (then moved onto the end)
+  /// A walk ends (then moved onto the route's end) after min(maxSeconds, length / 0.4 m/s + 6 s),
+  /// or 2.5 s after first coming within 15 cm of the end, if it has not settled there before.
+  float maxSeconds = 120;
 };
 
 struct LocomotionResult {

@@ -86,6 +86,22 @@ EndAction parseEndAction(const std::string& s, const std::string& what);
 /// The optimizer settings synthesis uses by default (see SynthesisRequest::optimizer).
 MotionOptimizerOptions synthesisOptimizerDefaults();
 
+/// One step of a script (SynthesisRequest::steps); each starts where the previous one ended.
+///   walk  walk to `at`;
+///   sit   walk to the seat nearest `at` (within 1.5 m), sit down, stay seated `seconds`, and stand
+///         up when a later step follows;
+///   lie   lie on the bed nearest `at` (not supported by the committed motion database: refused).
+struct SynthesisStep {
+  EndAction kind = EndAction::Walk;
+  Eigen::Vector2f at = Eigen::Vector2f::Zero();
+  float seconds = 3.f;  ///< sit / lie: time held, [0, 60]
+};
+/// The CLI / page grammar: steps separated by ';', each "walk@x,z", "sit@x,z[:seconds]" or
+/// "lie@x,z[:seconds]" (spaces allowed). Throws lm::Error "<what>: step N ...: <reason>" for an
+/// unknown kind, a malformed or non-finite point, seconds outside [0, 60], an empty list or more
+/// than 32 steps.
+std::vector<SynthesisStep> parseSteps(const std::string& text, const std::string& what);
+
 struct SynthesisRequest {
   Eigen::Vector2f start = Eigen::Vector2f::Zero();   ///< floor (x, z)
   std::optional<float> startHeadingDeg;              ///< none: along the route
@@ -93,6 +109,8 @@ struct SynthesisRequest {
   std::optional<float> endHeadingDeg;                ///< walk only; none: along the arrival
   std::vector<Eigen::Vector2f> via;                  ///< optional points the route passes through
   EndAction action = EndAction::Walk;
+  /// A script instead of end / action (at most 32 steps; needs Locomotion::Matching).
+  std::vector<SynthesisStep> steps;
   Eigen::Matrix<float, kBetas, 1> beta = Eigen::Matrix<float, kBetas, 1>::Zero();
   std::uint64_t seed = 1;
   int candidates = 6;             ///< CVAE samples per sub-goal; the best by collision + contact is kept
@@ -144,6 +162,15 @@ struct SynthesisResult {
     float endCorrectionM = 0;
   };
   std::optional<Walking> walking;
+  /// Per script step: its frames [first, last], the target, and for a sit the seated frame scored
+  /// by sitCheck (the last frame before standing up) and the seat used.
+  struct Step {
+    EndAction kind = EndAction::Walk;
+    int first = 0, last = 0, seatedFrame = -1;
+    Eigen::Vector2f target = Eigen::Vector2f::Zero();
+    std::optional<SitTarget> seat;
+  };
+  std::vector<Step> steps;
   /// Request points moved onto the walkable area (SynthesisRequest::snap): "start", "via 1", …, "end".
   struct Snapped {
     std::string point;
@@ -194,6 +221,13 @@ struct SynthesisScores {
   bool sitSuccess = false;  ///< only meaningful when the request sat
   double sitGluteusSdf = 0;
   GaitMetrics realism;      ///< the realism ruler (gait_metrics.h) on the joints, floor = the scene's floor
+  /// Per script step: walk = its last frame within 0.1 m of its target; sit = sitCheck of its
+  /// seated frame; goalErrM / sitGluteusSdf as above.
+  struct Step {
+    bool success = false;
+    double goalErrM = 0, sitGluteusSdf = 0;
+  };
+  std::vector<Step> steps;
 };
 /// Poses every frame and scores it against the prepared scene; the goal is the request's end
 /// (the seated point for sit).

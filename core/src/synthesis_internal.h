@@ -1,0 +1,36 @@
+// Pieces shared by synthesizer.cpp (one start → end request) and synthesis_steps.cpp (scripts).
+#pragma once
+#include <vector>
+
+#include "longmotion/motion_matching.h"
+#include "longmotion/synthesizer.h"
+
+namespace lm::detail {
+
+/// A captured transition of `kind` placed on a seat: at the seat's seated point facing its
+/// heading, starting from the pelvis height `height` (m above the floor) and raised or lowered
+/// (two passes) until the seated frame's gluteus rests on the seat top. `height` receives the
+/// final seated pelvis height.
+std::vector<BodyVec> placeOnSeat(const MotionDatabase& db, TransitionKind kind, const BodyModel& body, const PosePrior& prior,
+                                 const Eigen::Matrix<float, kBetas, 1>& beta, const SitTarget& seat, const FloorXZ& at,
+                                 float& height, float floorY, const Vec3& rest, BodyWorkspace& ws);
+
+/// The first of frames [0, end) whose body (every 4th vertex) is more than 1 cm inside the scene;
+/// −1 when none.
+int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const BodyModel& body, const SceneSDF& sdf,
+                          BodyWorkspace& ws);
+
+/// Runs the MotionOptimizer on frames [a, b] of mf (anchors inside the range held, contact parts
+/// per frame) with the request's settings; returns its result for the range.
+MotionOptimizerResult optimizeRange(std::vector<MotionFrame>& mf, int a, int b, const std::vector<int>& anchors,
+                                    const std::vector<std::uint32_t>& contactParts, const BodyModel& body,
+                                    const PosePrior& prior, const PreparedScene& ps, const SynthesisRequest& rq,
+                                    const std::function<void(double)>& progress);
+
+}  // namespace lm::detail
+
+namespace lm {
+/// synthesize() for a request with steps (synthesis_steps.cpp).
+SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedScene& ps, const BodyModel& body,
+                                const SynthesisRequest& rq, const SynthesisProgress& progress);
+}  // namespace lm
