@@ -83,14 +83,17 @@ test('malformed requests throw with clear messages; planner errors match the CLI
     [{ start: [1, 1], steps: [] }, /request: steps must be a non-empty array/],
     [{ start: [1, 1], steps: [{ action: 'sit' }] }, /request: steps\[0\] needs at/],
     [{ start: [1, 1], steps: [{ action: 'sit', at: [1, 2], seconds: 99 }] }, /request: steps\[0\]\.seconds must be a number in \[0, 60\]/],
-    [{ start: [1, 1], steps: 'jump@1,2' }, /request: steps: step 1 'jump@1,2': unknown kind 'jump'/],
   ];
   for (const [q, re] of bad) assert.throws(() => lm.synthesize(q), clearError(re), JSON.stringify(q));
   assert.throws(() => lm.synthesize(shortRequest, { onProgress: 3 }), clearError(/onProgress must be a function/));
 
   // errors from the C++ core carry the CLI's message (stderr minus "longmotion: error: "); strict
   // points (snap 0): with the default snap, (1, 1) and (2.9, 1) move onto the walkable area
+  // the step grammar of the CLI, parsed by the core (the CLI names it --steps)
+  assert.throws(() => room.synthesize({ start: [3, 3.5], steps: 'walk@2,2; jump@1,2' }),
+                clearError(/^request: steps: step 2 'jump@1,2': unknown kind 'jump' \(walk, sit or lie\)$/));
   for (const [q, args] of [
+    [{ start: [3, 3.5], steps: [{ action: 'lie', at: [1.35, 5.75] }] }, ['--start', '3,3.5', '--steps', 'lie@1.35,5.75']],
     [{ start: [1, 1], end: [2.9, 1.0], snap: 0 }, ['--start', '1,1', '--end', '2.9,1.0', '--snap', '0']],
     [{ start: [0.5, 4.63], end: [3, 3], action: 'sit' }, ['--start', '0.5,4.63', '--end', '3,3', '--action', 'sit']],
     [{ start: [0.5, 4.63], end: [2.9, 1.0], via: [[1, 1]], snap: 0 }, ['--start', '0.5,4.63', '--end', '2.9,1.0', '--via', '1,1', '--snap', '0']],

@@ -189,7 +189,9 @@ test('weights from bytes (the browser path) load; bad weights throw', { skip: no
   assert.throws(() => lm2.generateRoom(1), /instance was disposed/);
   await assert.rejects(create({ weights: { prior, route, pose } }), /weights\.cvae is missing/);
   await assert.rejects(create({ weights: { prior, route, pose, cvae: 'x' } }), /weights\.cvae: expected an ArrayBuffer or Uint8Array/);
-  await assert.rejects(create({ weights: { prior: route, route, pose, cvae } }), (e) => e.name === 'LongMotionError' && /pose_prior/.test(e.message));
+  await assert.rejects(create({ weights: { prior, route, pose, cvae } }), /weights\.motion is missing/);
+  await assert.rejects(create({ weights: { prior: route, route, pose, cvae, motion } }), (e) => e.name === 'LongMotionError' && /pose_prior/.test(e.message));
+  await assert.rejects(create({ weights: { prior, route, pose, cvae, motion: cvae } }), (e) => e.name === 'LongMotionError' && /motion_db/.test(e.message));
 });
 
 test('a script (sit, walk, sit) gives the same motion as the CLI, as a string and as step objects', { skip: noWeights }, async () => {
