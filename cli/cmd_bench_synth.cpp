@@ -119,8 +119,10 @@ int benchSynth(const std::vector<std::string>& argv) {
         "  room 7, natively on 1 and 2 threads, and the same requests in WebAssembly (node wasm/bench.mjs;\n"
         "  skipped with --no-wasm or when the wasm build is missing); scene preparation of the Drake\n"
         "  living room (DIR/scenes/rooms/drake_furnished_living_room.glb) when present. Best of --repeat\n"
-        "  (default 3) runs. Headline keys: synth_6s_native_s, synth_6s_wasm_s, scene_prep_drake_s,\n"
-        "  scaling_60s_over_6s. Other subjects: longmotion bench body|scene|nn.\n");
+        "  (default 3) runs. The requests use --locomotion networks (the paper's stages, which the\n"
+        "  per-stage figures describe); synth_6s_matching_native_s is the 6-s request as synthesize runs\n"
+        "  it by default. Headline keys: synth_6s_native_s, synth_6s_wasm_s, synth_6s_matching_native_s,\n"
+        "  scene_prep_drake_s, scaling_60s_over_6s. Other subjects: longmotion bench body|scene|nn.\n");
     return 0;
   }
   const int repeat = a.integer("repeat", 3, 1, 50);
@@ -197,6 +199,9 @@ int benchSynth(const std::vector<std::string>& argv) {
       b = requestOfLength(room, ps, int(l / 2));
     }
     b.rq.seed = 1;
+    // the paper's stages (sub-goal bodies, RouteNet + PoseNet, the optimizer over every frame):
+    // what the per-stage figures below describe and the series the recorded timings continue
+    b.rq.locomotion = Locomotion::Networks;
     b.name = std::to_string(int(l)) + "s";
     reqs.push_back(b);
   }
@@ -280,6 +285,17 @@ int benchSynth(const std::vector<std::string>& argv) {
   out["native_threads_note"] = "synthesis is single-threaded by design; the 2-thread figures are scene preparation (scene_prep.*_2t)";
   // headline keys are always there: null when their lengths were not benchmarked
   out["synth_6s_native_s"] = native1.count("6s") ? json(r4(native1["6s"])) : json();
+  // the same 6-s request as synthesize runs it by default (motion-matched walking, no optimizer
+  // on it): best of --repeat
+  out["synth_6s_matching_native_s"] = json();
+  for (const BenchRequest& b : reqs)
+    if (b.name == "6s") {
+      SynthesisRequest rq = b.rq;
+      rq.locomotion = Locomotion::Matching;
+      double bestT = 1e30;
+      for (int r = 0; r < repeat; ++r) bestT = std::min(bestT, synthesize(models, ps, body, rq).seconds.total);
+      out["synth_6s_matching_native_s"] = r4(bestT);
+    }
   out["scaling_60s_over_6s"] = native1.count("6s") && native1.count("60s") ? json(r4(native1["60s"] / native1["6s"])) : json();
 
   // ---- WebAssembly: the same requests through the npm package in Node
@@ -291,7 +307,7 @@ int benchSynth(const std::vector<std::string>& argv) {
       json v = json::array();
       for (const auto& p : b.rq.via) v.push_back({p.x(), p.y()});
       rj.push_back({{"name", b.name}, {"start", {b.rq.start.x(), b.rq.start.y()}}, {"end", {b.rq.end.x(), b.rq.end.y()}},
-                    {"via", v}, {"seed", 1}});
+                    {"via", v}, {"seed", 1}, {"locomotion", "networks"}});
     }
     char tmpl[] = "/tmp/lm-bench-XXXXXX";
     const int fd = mkstemp(tmpl);

@@ -35,6 +35,7 @@ const PreparedScene& room() {
 }
 SynthesisRequest walk() {
   SynthesisRequest rq;
+  rq.locomotion = Locomotion::Networks;  // segment methods fill the 2-s segments of the paper's stages
   const WalkableMap& m = room().walk;
   // two walkable points about 2.5 m apart, found deterministically
   for (int k = 0; k < m.nz(); ++k)

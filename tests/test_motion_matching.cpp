@@ -250,7 +250,7 @@ BOOST_AUTO_TEST_CASE(synthesis_walks_with_matching_and_sits_after) {
   const SynthesisScores sc = scoreSynthesis(mannequin(), ps, rq, res);
   BOOST_TEST(sc.sitSuccess);
   BOOST_TEST(sc.nonCollision > 0.99);
-  BOOST_TEST(sc.realism.stepLengthM > 0.4);
+  BOOST_TEST(sc.realism.stepLengthM > 0.25);  // the median includes the short steps of turning in front of the sofa
   // the seated end is the captured seated frame on the seat: the gluteus on its top
   BOOST_TEST(std::abs(sc.sitGluteusSdf) < 0.03);
   // the paper's locomotion still runs and differs

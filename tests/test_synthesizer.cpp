@@ -56,6 +56,7 @@ BOOST_AUTO_TEST_CASE(sit_request_end_to_end) {
   rq.end = Eigen::Vector2f(seat->center.x(), seat->center.z());
   rq.action = EndAction::Sit;
   rq.seed = 3;
+  rq.locomotion = Locomotion::Networks;  // the paper's stages: 2-s segments between sub-goal bodies
   std::vector<std::string> stages;
   const SynthesisResult res = synthesize(models(), r.ps, body(), rq, [&](const std::string& s, double f) {
     BOOST_TEST(f >= 0.0);

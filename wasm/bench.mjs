@@ -62,7 +62,7 @@ if (requestsFile) {
     let bestRun = null;
     for (let i = 0; i < repeat; ++i) {
       t = now();
-      const res = lm.synthesize({ start: r.start, end: r.end, via: r.via ?? [], seed: r.seed ?? 1 });
+      const res = lm.synthesize({ start: r.start, end: r.end, via: r.via ?? [], seed: r.seed ?? 1, locomotion: r.locomotion ?? 'matching' });
       const call = now() - t, ts = res.metrics.timings_s;
       if (!bestRun || ts.synthesize < bestRun.synthesize_s)
         bestRun = { request: r.name, frames: res.frames, synthesize_s: r4(ts.synthesize), plan_s: r4(ts.plan), cvae_s: r4(ts.subgoals),

@@ -208,21 +208,48 @@ struct Playback {
   const float* feat(int f) const { return db.features.data() + size_t(f) * kMatchFeatures; }
 };
 
-/// Nearest searchable frame to the query over dims [0, dims) with the pose part optional.
-int nearestFrame(const MotionDatabase& db, const float* query, bool withPose, bool velocitiesOnly) {
-  int best = -1;
-  float bestD = 1e30f;
+/// The `rank`-th nearest searchable frame (0 = nearest; frames of one clip within 10 frames of a
+/// better one do not count) to the query; the pose part with or without the ankle positions.
+int nearestFrame(const MotionDatabase& db, const float* query, bool velocitiesOnly, int rank = 0) {
+  std::array<std::pair<float, int>, 4> best;
+  best.fill({1e30f, -1});
+  const int keep = std::min(rank, 3) + 1;
   for (int f = 0; f < db.frames; ++f) {
     if (!db.searchable[size_t(f)]) continue;
     const float* x = db.features.data() + size_t(f) * kMatchFeatures;
     float d = 0;
     for (int k = 0; k < kMatchTrajectory; ++k) d += (x[k] - query[k]) * (x[k] - query[k]);
-    if (withPose)
-      for (int k = velocitiesOnly ? kMatchTrajectory + 6 : kMatchTrajectory; k < kMatchFeatures; ++k)
-        d += (x[k] - query[k]) * (x[k] - query[k]);
-    if (d < bestD) bestD = d, best = f;
+    for (int k = velocitiesOnly ? kMatchTrajectory + 6 : kMatchTrajectory; k < kMatchFeatures; ++k)
+      d += (x[k] - query[k]) * (x[k] - query[k]);
+    if (d >= best[size_t(keep - 1)].first) continue;
+    bool near = false;  // the same moment of the same clip as a kept one
+    for (int i = 0; i < keep && !near; ++i) {
+      const int g = best[size_t(i)].second;
+      if (g >= 0 && std::abs(g - f) <= 10 && db.clipOf(g) == db.clipOf(f)) {
+        near = true;
+        if (d < best[size_t(i)].first) best[size_t(i)] = {d, f};
+      }
+    }
+    if (near) {
+      std::sort(best.begin(), best.begin() + keep);
+      continue;
+    }
+    best[size_t(keep - 1)] = {d, f};
+    std::sort(best.begin(), best.begin() + keep);
   }
-  return best;
+  for (int i = keep - 1; i >= 0; --i)
+    if (best[size_t(i)].second >= 0) return best[size_t(i)].second;
+  return -1;
+}
+
+// splitmix64: the seed's variation, the same on every platform
+double unitOf(std::uint64_t& s) {
+  s += 0x9E3779B97F4A7C15ull;
+  std::uint64_t z = s;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  return double(z >> 11) / 9007199254740992.0;
 }
 
 }  // namespace
@@ -274,6 +301,9 @@ LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<Flo
     throw Error("motion matching: options out of range");
   const Route path(route);
   const float L = path.length(), H = restPelvis.y();
+  std::uint64_t rng = o.seed;
+  const float cruise = o.seed ? o.cruiseSpeed * float(0.92 + 0.16 * unitOf(rng)) : o.cruiseSpeed;
+  const int startRank = o.seed ? int(unitOf(rng) * 4.0) : 0;
   const Playback pb{db};
   LocomotionResult res;
 
@@ -313,7 +343,7 @@ LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<Flo
       for (size_t j = 0; j < kMatchTrajectoryFrames.size(); ++j) {
         for (; k < kMatchTrajectoryFrames[j]; ++k) {
           const float vStop = float(std::sqrt(std::max(0.0, 2.0 * o.accel * double(L - sk))));
-          v = std::min({o.cruiseSpeed, v + o.accel / kFps, vStop});
+          v = std::min({cruise, v + o.accel / kFps, vStop});
           sk = std::min(L, sk + v / kFps);
         }
         const FloorXZ d = toLocal(path.at(sk) - P, heading) / H;
@@ -334,11 +364,11 @@ LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<Flo
       if (cur < 0) {
         // standing start: feet and pelvis at rest (velocities zero), the trajectory as above
         for (int q = kMatchTrajectory; q < kMatchFeatures; ++q) query[q] = -db.featureMean[size_t(q)] / db.featureScale[size_t(q)];
-        best = nearestFrame(db, query, true, true);
+        best = nearestFrame(db, query, true, startRank);
       } else {
         const float* x = pb.feat(mustSearch ? cur : cur + 1);
         for (int q = kMatchTrajectory; q < kMatchFeatures; ++q) query[q] = x[q];
-        best = nearestFrame(db, query, true, false);
+        best = nearestFrame(db, query, false);
       }
       ++res.searches;
       const int next = mustSearch ? -1 : cur + 1;
@@ -383,7 +413,7 @@ LocomotionResult matchLocomotion(const MotionDatabase& db, const std::vector<Flo
     P += toWorld(FloorXZ(x[1 + 6 + kPoseLatent], x[2 + 6 + kPoseLatent]), heading) * H;
     heading = wrapAngle(heading + x[3 + 6 + kPoseLatent]);
     const float vStop = float(std::sqrt(std::max(0.0, 2.0 * o.accel * double(remaining))));
-    vd = std::min({o.cruiseSpeed, vd + o.accel / kFps, vStop});
+    vd = std::min({cruise, vd + o.accel / kFps, vStop});
     s = path.project(P, s - 0.2f, s + 1.0f);
     const FloorXZ onRoute = path.at(s), t = path.tangent(s, 0.3f);
     const FloorXZ off = P - onRoute;

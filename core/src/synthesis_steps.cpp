@@ -161,6 +161,7 @@ SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedSce
     if (res.path.points.empty()) res.path = p;
     else res.path.points.insert(res.path.points.end(), p.points.begin() + 1, p.points.end()), res.path.length += p.length;
     LocomotionOptions lo = rq.walking;
+    lo.seed = rq.seed * 1000003u + res.steps.size();
     lo.startHeadingRad = heading;
     lo.endHeadingRad = endHeading;
     const LocomotionResult lr = matchLocomotion(*models.motion, route, floorY, rest, lo);

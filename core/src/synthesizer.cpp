@@ -8,6 +8,7 @@
 #include "longmotion/portable_math.h"
 #include "longmotion/trace.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -441,6 +442,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     if (!models.motion) throw Error("synthesize: locomotion matching needs the motion database motion_db.safetensors");
     LocomotionOptions lo = rq.walking;
     lo.startHeadingRad = goals.front().headingDeg * kRadPerDeg;
+    lo.seed = rq.seed;
     lo.endHeadingRad.reset();
     if (!sit && rq.endHeadingDeg) lo.endHeadingRad = *rq.endHeadingDeg * kRadPerDeg;
     std::vector<FloorXZ> route = res.path.points;
@@ -615,7 +617,12 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   }
   if (rq.optimize && int(mf.size()) - free0 > 2) {
     report("optimize", 0.25);
-    MotionOptimizerResult o = detail::optimizeRange(mf, free0, int(mf.size()) - 1, res.subgoalFrames, res.contactParts, body, prior, ps,
+    // the walk's last frame is a sub-goal body of the result but not held: where it brushes the
+    // seat the optimizer moves it like the frames around it
+    std::vector<int> anchors = res.subgoalFrames;
+    if (res.walking) anchors.erase(std::remove(anchors.begin(), anchors.end(), res.walking->frames - 1), anchors.end());
+    if (res.walking && free0 < res.walking->frames - 1) anchors.push_back(free0);
+    MotionOptimizerResult o = detail::optimizeRange(mf, free0, int(mf.size()) - 1, anchors, res.contactParts, body, prior, ps,
                                                     rq, [&](double f) { report("optimize", 0.25 + 0.74 * f); });
     res.before = o.before;
     res.after = o.after;

@@ -94,6 +94,9 @@ struct LocomotionOptions {
   float blendHalflife = 0.12f;   ///< s: the inertialization offset halves in this time
   float lateralPull = 0.08f;     ///< per frame: the fraction of the root's distance off the route removed
   float headingPull = 0.04f;     ///< per frame: the fraction of the heading error to the route removed
+  /// Variation between seeds: the cruise speed is scaled by 0.92–1.08 and the first frame is one
+  /// of the 4 best matches for the standing start. 0 = none (speed as given, the best match).
+  std::uint64_t seed = 0;
   std::optional<float> startHeadingRad;  ///< none: along the route
   std::optional<float> endHeadingRad;    ///< none: as the walk arrives
   /// A walk ends (then moved onto the route's end) after min(maxSeconds, length / 0.4 m/s + 6 s),
