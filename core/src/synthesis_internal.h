@@ -27,6 +27,12 @@ MotionOptimizerResult optimizeRange(std::vector<MotionFrame>& mf, int a, int b, 
                                     const PosePrior& prior, const PreparedScene& ps, const SynthesisRequest& rq,
                                     const std::function<void(double)>& progress);
 
+/// The result's motion: mf decoded at 30 fps with the request's β, then the foot lock (when the
+/// request optimizes and locks feet; res.footLock, res.seconds.footLock), and the sub-goal bodies
+/// at res.subgoalFrames.
+void finishMotion(const std::vector<MotionFrame>& mf, const BodyModel& body, const PosePrior& prior, const SynthesisRequest& rq,
+                  float floorY, BodyWorkspace& ws, SynthesisResult& res);
+
 }  // namespace lm::detail
 
 namespace lm {

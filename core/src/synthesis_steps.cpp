@@ -308,18 +308,8 @@ SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedSce
     }
   }
   res.seconds.optimize = since(t3);
-  res.motion.fps = 30.f;
-  res.motion.beta = rq.beta;
-  res.motion.frames = decodeMotionFrames(prior, mf, rq.beta);
-  if (rq.optimize && rq.footLock) {
-    report("foot lock", 0.99);
-    const auto t4 = Clock::now();
-    FootLockOptions fo;
-    fo.floorY = floorY;
-    res.footLock = footLock(body, res.motion, fo, ws);
-    res.seconds.footLock = since(t4);
-  }
-  for (int f : res.subgoalFrames) res.subgoalBodies.push_back(res.motion.frames[size_t(f)]);
+  if (rq.optimize && rq.footLock) report("foot lock", 0.99);
+  detail::finishMotion(mf, body, prior, rq, floorY, ws, res);
   for (const SynthesisResult::Step& s : res.steps)
     if (s.seat && s.last == int(mf.size()) - 1) res.sit = s.seat;  // the script ends seated
   res.seconds.total = since(t0);

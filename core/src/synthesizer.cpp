@@ -631,18 +631,8 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     traceFrames("motion.optimized", mf);
   }
   res.seconds.optimize = since(t3);
-  res.motion.fps = 30.f;
-  res.motion.beta = rq.beta;
-  res.motion.frames = decodeMotionFrames(prior, mf, rq.beta);
-  if (rq.optimize && rq.footLock) {
-    report("foot lock", 0.99);
-    const auto t4 = Clock::now();
-    FootLockOptions fo;
-    fo.floorY = floorY;
-    res.footLock = footLock(body, res.motion, fo, ws);
-    res.seconds.footLock = since(t4);
-  }
-  for (int f : res.subgoalFrames) res.subgoalBodies.push_back(res.motion.frames[size_t(f)]);
+  if (rq.optimize && rq.footLock) report("foot lock", 0.99);
+  detail::finishMotion(mf, body, prior, rq, floorY, ws, res);
   res.sit = sit;
   res.seconds.total = since(t0);
   report("done", 1.0);
@@ -676,6 +666,21 @@ int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const 
       if (sdf.distance(ws.vertices.row(q).transpose()) < -0.01f) return f;
   }
   return -1;
+}
+
+void finishMotion(const std::vector<MotionFrame>& mf, const BodyModel& body, const PosePrior& prior, const SynthesisRequest& rq,
+                  float floorY, BodyWorkspace& ws, SynthesisResult& res) {
+  res.motion.fps = 30.f;
+  res.motion.beta = rq.beta;
+  res.motion.frames = decodeMotionFrames(prior, mf, rq.beta);
+  if (rq.optimize && rq.footLock) {
+    const auto t4 = Clock::now();
+    FootLockOptions fo;
+    fo.floorY = floorY;
+    res.footLock = footLock(body, res.motion, fo, ws);
+    res.seconds.footLock = since(t4);
+  }
+  for (int f : res.subgoalFrames) res.subgoalBodies.push_back(res.motion.frames[size_t(f)]);
 }
 
 MotionOptimizerResult optimizeRange(std::vector<MotionFrame>& mf, int a, int b, const std::vector<int>& anchors,
