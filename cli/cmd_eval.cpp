@@ -384,7 +384,7 @@ int evalAll(const std::vector<std::string>& argv) {
   std::vector<int> apdMethods;
   for (int m = 0; m < int(lms.size()); ++m)
     if (lms[size_t(m)].key == "ours" || lms[size_t(m)].key == "linear" || lms[size_t(m)].key == "route_cvae" ||
-        lms[size_t(m)].key == "hsnms" || lms[size_t(m)].key == "basenet")
+        lms[size_t(m)].key == "hsnms" || lms[size_t(m)].key == "basenet" || lms[size_t(m)].key == "ours_mm")
       apdMethods.push_back(m);
   for (size_t ai = 0; ai < apdCaseIdx.size(); ++ai)
     for (int m : apdMethods)
@@ -402,7 +402,7 @@ int evalAll(const std::vector<std::string>& argv) {
   }
   auto isExample = [&](const Job& j) {
     const std::string& k = lms[size_t(j.m)].key;
-    return j.apd < 0 && exampleCase.count(j.c) && j.opt == nOpt - 1 && (k == "ours" || k == "linear" || k == "hsnms");
+    return j.apd < 0 && exampleCase.count(j.c) && j.opt == nOpt - 1 && (k == "ours" || k == "ours_mm" || k == "linear" || k == "hsnms");
   };
   log("%zu synthesis runs (%zu methods x %s x %zu cases + %zu diversity runs) on %d threads", jobs.size(), lms.size(),
       withOpt ? "w/o + w/ opt" : "w/o opt", cases.size(), apdCaseIdx.size() * apdMethods.size() * size_t(apdSeeds), threads);
@@ -529,7 +529,7 @@ int evalAll(const std::vector<std::string>& argv) {
   }
   Table td{"diversity", "Diversity — APD over " + std::to_string(apdSeeds) + " seeds (m, w/o opt)",
            std::to_string(apdCaseIdx.size()) + " walk cases; per case the mean over seed pairs of the mean per-joint distance (22 body "
-           "joints, every frame); the seed changes the CVAE sub-goal bodies (and Route+CVAE's latent).",
+           "joints, every frame, over the frames all seeds have); the seed changes the CVAE sub-goal bodies (and Route+CVAE's latent; for Ours + motion matching the walking speed and the first matched frame).",
            {"method", "APD mean", "APD sd over cases"}, {}};
   for (int m : apdMethods) {
     Stat s;
@@ -541,7 +541,11 @@ int evalAll(const std::vector<std::string>& argv) {
           for (const Points& p : j.joints) q.push_back(p.topRows(kMetricBodyJoints));
           samples.push_back(std::move(q));
         }
-      if (samples.size() >= 2) s.add(apdM(samples));
+      // motion-matched walks of different seeds differ in length: the common first frames count
+      size_t shortest = SIZE_MAX;
+      for (const PointSeq& q : samples) shortest = std::min(shortest, q.size());
+      for (PointSeq& q : samples) q.resize(shortest);
+      if (samples.size() >= 2 && shortest > 0) s.add(apdM(samples));
     }
     td.rows.push_back({lms[size_t(m)].name, formatFixed(s.mean(), 3), formatFixed(s.sd(), 3)});
   }
