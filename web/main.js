@@ -385,16 +385,21 @@ for (const b of document.querySelectorAll('.modes button')) b.onclick = () => se
 const pointText = (p) => (p ? `(${p.x.toFixed(2)}, ${p.z.toFixed(2)})${p.heading !== undefined ? ` facing ${p.heading.toFixed(0)}°` : ''}` : '—');
 
 function buildRequest() {
-  if (!start || !end) return null;
+  const steps = $('steps').value.trim();
+  if (!start || (!end && !steps)) return null;
   const beta = betaValues();
   const r = {
     start: start.heading !== undefined ? [start.x, start.z, start.heading] : [start.x, start.z],
-    end: end.heading !== undefined && $('action').value === 'walk' ? [end.x, end.z, end.heading] : [end.x, end.z],
-    action: $('action').value,
     seed: Number($('seed').value),
     candidates: Number($('candidates').value),
     optimize: $('optimize').checked,
+    locomotion: $('locomotion').value,
   };
+  if (steps) r.steps = steps; // a script (the CLI's --steps grammar) instead of end / action
+  else {
+    r.end = end.heading !== undefined && $('action').value === 'walk' ? [end.x, end.z, end.heading] : [end.x, end.z];
+    r.action = $('action').value;
+  }
   if (via.length) r.via = via.map((p) => [p.x, p.z]);
   if (beta.some((b) => b !== 0)) r.beta = beta;
   return r;
@@ -410,7 +415,8 @@ function updateRequest() {
   page.request = buildRequest();
   drawMarkers();
 }
-for (const id of ['action', 'seed', 'candidates', 'optimize']) $(id).addEventListener('change', () => {
+$('steps').addEventListener('input', () => updateRequest());
+for (const id of ['action', 'seed', 'candidates', 'optimize', 'locomotion']) $(id).addEventListener('change', () => {
   if (id === 'action' && $('action').value !== 'sit' && end) delete end.seat;
   if (id === 'action' && $('action').value !== 'lie' && end) delete end.bed;
   updateRequest();
@@ -697,7 +703,7 @@ async function showResult(r, request) {
   seek(0);
   if (params.get('autoplay') !== '0') play();
   firstFramePending = performance.now();
-  setStatus(`Motion: ${r.frames} frames (${r.metrics.seconds.toFixed(1)} s), ${r.metrics.action}; synthesized in ${r.seconds.toFixed(2)} s.`);
+  setStatus(`Motion: ${r.frames} frames (${r.metrics.seconds.toFixed(1)} s), ${r.metrics.steps ? `a script of ${r.metrics.steps.length} steps` : r.metrics.action}; synthesized in ${r.seconds.toFixed(2)} s.`);
   setState('idle');
 }
 
@@ -713,6 +719,8 @@ function showMetrics(m, r) {
   rows.push(['time: plan / sub-goals', `${fmt(t.plan)} / ${fmt(t.subgoals)} s`]);
   rows.push(['time: segments / optimize', `${fmt(t.segments)} / ${fmt(t.optimize)} s`]);
   rows.push(['time: synthesis (worker)', `${fmt(r.seconds)} s`]);
+  for (const [i, s] of (m.steps || []).entries())
+    rows.push([`step ${i + 1}: ${s.kind}`, `${s.success ? 'ok' : 'failed'}, frames ${s.frames[0]}–${s.frames[1]}`]);
   const tb = document.createElement('tbody');
   for (const [a, b] of rows) {
     const tr = tb.insertRow();

@@ -364,6 +364,18 @@ test('dropped furniture GLB, a bed, a malformed file, an unreachable goal, cance
   assert.equal((await hook(p, () => window.longmotionPage.request)).action, 'sit');
   step(t, 'generated room 7');
 
+  // 4b. a script typed into the Options: sit on the sofa by the far wall for a second, stand up, walk on
+  await p.click('#options summary');
+  await p.fill('#steps', 'sit@1.35,5.75:1; walk@2.8,3.0');
+  const script = await clickSynthesize(p);
+  assert.equal(script.error, null, script.error);
+  assert.equal(script.result.metrics.steps.length, 2, JSON.stringify(script.result.metrics.steps));
+  for (const st of script.result.metrics.steps) assert.ok(st.success, JSON.stringify(st));
+  assert.match(await p.textContent('#status'), /a script of 2 steps/);
+  await p.fill('#steps', '');
+  await p.click('#options summary');
+  step(t, 'a script from the Options');
+
   // 5. an unreachable end (outside the room) → the planner's error
   await p.click('#mode-end');
   let q = await floorPixel(p, info.boundsMax[0] + 1.2, (info.boundsMin[2] + info.boundsMax[2]) / 2);
