@@ -9,6 +9,10 @@
 
 #include "longmotion/common.h"
 
+namespace lm {
+struct RgbImage;
+}
+
 namespace lm::cli {
 
 /// Parsed "--key value" / "--flag" options plus positional arguments.
@@ -43,6 +47,8 @@ std::string modelsDir(const Args& a);
 std::string base64(const std::string& in);
 /// '<', '>' and '&' escaped for HTML text.
 std::string htmlEscape(const std::string& s);
+/// An HTML <figure> with the image inlined as a base64 PNG and the caption escaped.
+std::string figureHtml(const std::string& caption, const RgbImage& img);
 
 using Command = std::function<int(const std::vector<std::string>& args)>;
 

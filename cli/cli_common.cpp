@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cli.h"
+#include "longmotion/png_write.h"
 #include "longmotion/atomic_write.h"
 
 namespace lm::cli {
@@ -87,6 +88,11 @@ std::vector<float> Args::floats(const std::string& key, size_t maxCount) const {
 
 // One implementation for the core and the CLI: temporary file "<path>.tmp<pid>" + rename.
 void writeFileAtomic(const std::string& path, const std::string& bytes) { writeFileAtomically(path, bytes); }
+
+std::string figureHtml(const std::string& caption, const RgbImage& img) {
+  return "<figure><img src='data:image/png;base64," + base64(encodePng(img)) + "'><figcaption>" + htmlEscape(caption) +
+         "</figcaption></figure>\n";
+}
 
 std::string base64(const std::string& in) {
   static const char* T = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

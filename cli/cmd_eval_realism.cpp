@@ -25,10 +25,6 @@ FilmstripOptions stripOptions(float floorY) {
   fo.panels = 8, fo.panelWidth = 200, fo.panelHeight = 250, fo.floorY = floorY;
   return fo;
 }
-std::string figureHtml(const std::string& caption, const RgbImage& img) {
-  return "<figure><img src='data:image/png;base64," + base64(encodePng(img)) + "'><figcaption>" + htmlEscape(caption) +
-         "</figcaption></figure>\n";
-}
 
 // Filmstrips of a captured test walk and a captured test sit (on the floor only).
 std::string capturedFilmstrips(const std::string& mocap, const BodyModel& body) {

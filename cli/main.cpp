@@ -31,6 +31,7 @@ int evalRecon(const std::vector<std::string>& args);
 int evalAll(const std::vector<std::string>& args);
 int evalFid(const std::vector<std::string>& args);
 int evalRealism(const std::vector<std::string>& args);
+int evalScripts(const std::vector<std::string>& args);
 // dataset subjects
 int datasetBuild(const std::vector<std::string>& args);
 // top-level commands
@@ -109,6 +110,7 @@ const std::vector<Entry>& evalTable() {
       {"fid", lm::cli::evalFid, "realism FID reference numbers on captured motion: train vs test floor, halves, corrupted copies"},
       {"all", lm::cli::evalAll, "the paper's tables: every baseline, long-term runs in held-out rooms, report (also: eval --options)"},
       {"realism", lm::cli::evalRealism, "the realism ruler (gait metrics) on motion capture and on every method's long-term runs"},
+      {"scripts", lm::cli::evalScripts, "scripts (sit, stand up, walk, sit) in the evaluation's scenes: per-step success, no teleport"},
   };
   return t;
 }

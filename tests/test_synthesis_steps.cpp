@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "committed_models.h"
+#include "longmotion/eval_scripts.h"
 #include "longmotion/metrics.h"
 #include "longmotion/request_json.h"
 #include "longmotion/room_generator.h"
@@ -127,4 +128,31 @@ BOOST_AUTO_TEST_CASE(script_errors) {
   rq.steps = parseSteps("walk@2.8,3.0", "steps");
   rq.locomotion = Locomotion::Networks;
   BOOST_TEST(errorOf([&] { synthesize(models(), room7(), mannequin(), rq); }).find("steps need locomotion matching") != std::string::npos);
+}
+
+BOOST_AUTO_TEST_CASE(eval_script_cases) {
+  std::vector<EvalScene> scenes(1);
+  scenes[0].name = "room 7";
+  RoomOptions ro;
+  ro.seed = 7;
+  scenes[0].ps = prepareScene(generateRoom(ro).scene);
+  const std::vector<ScriptCase> a = makeScriptCases(scenes, 3, 5), b = makeScriptCases(scenes, 3, 5);
+  BOOST_REQUIRE(a.size() == 3u);
+  for (size_t i = 0; i < a.size(); ++i) {
+    BOOST_TEST(a[i].text == b[i].text);  // seeded: the same cases
+    BOOST_REQUIRE(a[i].steps.size() == 3u);
+    BOOST_TEST((a[i].steps[0].kind == EndAction::Sit && a[i].steps[1].kind == EndAction::Walk && a[i].steps[2].kind == EndAction::Sit));
+    BOOST_TEST((a[i].steps[0].at - a[i].steps[2].at).norm() > 0.1f);  // two different seats
+    // the text is the same script in the --steps grammar
+    const std::vector<SynthesisStep> parsed = parseSteps(a[i].text, "text");
+    BOOST_REQUIRE(parsed.size() == 3u);
+    BOOST_TEST((parsed[1].at - a[i].steps[1].at).norm() < 0.01f);
+  }
+  BOOST_TEST(makeScriptCases(scenes, 3, 6)[0].text != a[0].text);
+  const ScriptRun r = runScriptCase(models(), scenes[0], mannequin(), a[0]);
+  BOOST_REQUIRE_MESSAGE(r.ok, r.error);
+  BOOST_TEST(r.stepSuccess == std::vector<bool>({true, true, true}));
+  BOOST_TEST(r.nonCollision > 0.99);
+  BOOST_TEST(r.maxPelvisSpeedMps < 3.0);
+  BOOST_TEST(r.walkToeSkateMps < 0.08);  // captured test walks: 0.066
 }
