@@ -18,17 +18,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-// Points on the largest walkable component, drawn reproducibly.
-bool randomWalkable(const WalkableMap& m, std::mt19937_64& rng, Eigen::Vector2f& p) {
-  for (int tries = 0; tries < 2000; ++tries) {
-    const int i = int(rng() % std::uint64_t(m.nx())), k = int(rng() % std::uint64_t(m.nz()));
-    if (m.walkable(i, k) && m.component(i, k) == 0) {
-      p = Eigen::Vector2f(m.x0() + (i + 0.5f) * m.cell(), m.z0() + (k + 0.5f) * m.cell());
-      return true;
-    }
-  }
-  return false;
-}
 
 // Number of segments the synthesizer will use for a walk between a and b (0 when unplannable).
 int walkSegments(const WalkableMap& m, const Eigen::Vector2f& a, const Eigen::Vector2f& b, float* length = nullptr) {
@@ -78,6 +67,17 @@ std::vector<EvalScene> loadEvalScenes(const std::string& scenesDir, int rooms, i
   return scenes;
 }
 
+bool randomWalkablePoint(const WalkableMap& m, std::mt19937_64& rng, Eigen::Vector2f& p) {
+  for (int tries = 0; tries < 2000; ++tries) {
+    const int i = int(rng() % std::uint64_t(m.nx())), k = int(rng() % std::uint64_t(m.nz()));
+    if (m.walkable(i, k) && m.component(i, k) == 0) {
+      p = Eigen::Vector2f(m.x0() + (i + 0.5f) * m.cell(), m.z0() + (k + 0.5f) * m.cell());
+      return true;
+    }
+  }
+  return false;
+}
+
 const char* evalCaseKind(const EvalCase& c) { return c.action == EndAction::Sit ? "sit" : "walk"; }
 
 std::vector<EvalCase> makeEvalCases(const std::vector<EvalScene>& scenes, int walkPerLength, std::uint64_t baseSeed) {
@@ -91,7 +91,7 @@ std::vector<EvalCase> makeEvalCases(const std::vector<EvalScene>& scenes, int wa
       int got = 0;
       for (int tries = 0; tries < 600 && got < walkPerLength; ++tries) {
         Eigen::Vector2f a, b;
-        if (!randomWalkable(m, rng, a) || !randomWalkable(m, rng, b)) break;
+        if (!randomWalkablePoint(m, rng, a) || !randomWalkablePoint(m, rng, b)) break;
         const float d = (b - a).norm();
         if (d < lo[S] * 0.6f || d > hi[S]) continue;
         float len = 0;
@@ -122,7 +122,7 @@ std::vector<EvalCase> makeEvalCases(const std::vector<EvalScene>& scenes, int wa
       const auto& [seat, t] = seats[size_t(S - 2) % seats.size()];
       for (int tries = 0; tries < 600; ++tries) {
         Eigen::Vector2f a;
-        if (!randomWalkable(m, rng, a)) break;
+        if (!randomWalkablePoint(m, rng, a)) break;
         float len = 0;
         if (walkSegments(m, a, t.approach, &len) != S - 1 || len < lo[S - 1]) continue;
         EvalCase c;

@@ -14,17 +14,6 @@ namespace lm {
 
 namespace {
 
-bool walkablePoint(const WalkableMap& m, std::mt19937_64& rng, Eigen::Vector2f& p) {
-  for (int tries = 0; tries < 2000; ++tries) {
-    const int i = int(rng() % std::uint64_t(m.nx())), k = int(rng() % std::uint64_t(m.nz()));
-    if (m.walkable(i, k) && m.component(i, k) == 0) {
-      p = Eigen::Vector2f(m.x0() + (i + 0.5f) * m.cell(), m.z0() + (k + 0.5f) * m.cell());
-      return true;
-    }
-  }
-  return false;
-}
-
 std::string num(float v) {
   std::ostringstream s;
   s.setf(std::ios::fixed);
@@ -60,7 +49,7 @@ std::vector<ScriptCase> makeScriptCases(const std::vector<EvalScene>& scenes, in
       Eigen::Vector2f start, mid;
       bool found = false;
       for (int tries = 0; tries < 200 && !found; ++tries) {
-        if (!walkablePoint(ps.walk, rng, start) || !walkablePoint(ps.walk, rng, mid)) break;
+        if (!randomWalkablePoint(ps.walk, rng, start) || !randomWalkablePoint(ps.walk, rng, mid)) break;
         found = (mid - seats[a].second.approach).norm() > 1.f && (mid - seats[b].second.approach).norm() > 1.f;
       }
       if (!found) continue;

@@ -15,6 +15,10 @@ std::vector<BodyVec> placeOnSeat(const MotionDatabase& db, TransitionKind kind, 
                                  const Eigen::Matrix<float, kBetas, 1>& beta, const SitTarget& seat, const FloorXZ& at,
                                  float& height, float floorY, const Vec3& rest, BodyWorkspace& ws);
 
+/// The stance foot of a posed frame (ws after bodyForward): the lower ankle, both when both are
+/// within 4 cm of the lower one (kContactLeftFoot / kContactRightFoot bits).
+std::uint32_t stanceFeet(const BodyWorkspace& ws);
+
 /// The first of frames [0, end) whose body (every 4th vertex) is more than 1 cm inside the scene;
 /// −1 when none.
 int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const BodyModel& body, const SceneSDF& sdf,

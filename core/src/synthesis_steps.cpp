@@ -265,12 +265,7 @@ SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedSce
   res.contactParts.assign(mf.size(), kContactFeet);
   for (size_t f = 0; f < init.size(); ++f) {
     bodyForward(body, init[f], ws, ForwardOptions{false});
-    const float l = ws.joints(7, 1), r = ws.joints(8, 1);
-    std::uint32_t bits = 0;
-    if (l <= r + 0.04f) bits |= kContactLeftFoot;
-    if (r <= l + 0.04f) bits |= kContactRightFoot;
-    if (ws.joints(0, 1) - floorY < 0.8f * standPelvis) bits = kContactSeated;
-    res.contactParts[f] = bits;
+    res.contactParts[f] = ws.joints(0, 1) - floorY < 0.8f * standPelvis ? std::uint32_t(kContactSeated) : detail::stanceFeet(ws);
   }
 
   // the optimizer on the sits and on walking that enters furniture (from half a second before)

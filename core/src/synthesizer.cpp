@@ -587,11 +587,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     const std::vector<BodyParams> init = decodeMotionFrames(prior, mf, rq.beta);
     for (size_t f = 0; f < init.size(); ++f) {
       bodyForward(body, init[f], ws, ForwardOptions{false});
-      const float l = ws.joints(7, 1), r = ws.joints(8, 1);
-      std::uint32_t bits = 0;
-      if (l <= r + 0.04f) bits |= kContactLeftFoot;
-      if (r <= l + 0.04f) bits |= kContactRightFoot;
-      res.contactParts[f] = bits;
+      res.contactParts[f] = detail::stanceFeet(ws);
     }
   }
   if (sit) {
@@ -656,6 +652,14 @@ std::vector<BodyVec> placeOnSeat(const MotionDatabase& db, TransitionKind kind, 
   }
   frames = placeTransition(db, kind, at, seat.headingDeg * kRadPerDeg, height, floorY, rest);
   return frames;
+}
+
+std::uint32_t stanceFeet(const BodyWorkspace& ws) {
+  const float l = ws.joints(7, 1), r = ws.joints(8, 1);
+  std::uint32_t bits = 0;
+  if (l <= r + 0.04f) bits |= kContactLeftFoot;
+  if (r <= l + 0.04f) bits |= kContactRightFoot;
+  return bits;
 }
 
 int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const BodyModel& body, const SceneSDF& sdf,

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,10 @@ struct EvalCase {
 };
 /// "walk" or "sit".
 const char* evalCaseKind(const EvalCase& c);
+
+/// A point on the largest walkable component of the map, drawn from rng (up to 2000 tries; false
+/// when none was found).
+bool randomWalkablePoint(const WalkableMap& m, std::mt19937_64& rng, Eigen::Vector2f& p);
 
 /// The seeded cases of docs/eval.md: per scene and S = 1..3 segments, walkPerLength walks whose
 /// planned path gives exactly S sub-goal pieces and lies within [1.1, 1.6], [2.2, 3.2] or
