@@ -123,16 +123,30 @@ json runAndWrite(const Scene& sceneIn, const std::string& sceneName, SynthesisRe
 }
 
 void printSummary(const json& j) {
-  std::printf("%s: %d frames (%.1f s, %d segments, route %.2f m) in %s, action %s\n", "synthesize", j["frames"].get<int>(),
-              j["seconds"].get<double>(), j["segments"].get<int>(), j["route_length_m"].get<double>(), j["scene"].get<std::string>().c_str(),
-              j["action"].get<std::string>().c_str());
+  const bool matching = j.value("locomotion", std::string("networks")) == "matching";
+  const std::string what = j.contains("steps") ? "a script of " + std::to_string(j["steps"].size()) + " steps"
+                                               : "action " + j["action"].get<std::string>();
+  if (matching)
+    std::printf("%s: %d frames (%.1f s, route %.2f m, walking by motion matching) in %s, %s\n", "synthesize", j["frames"].get<int>(),
+                j["seconds"].get<double>(), j["route_length_m"].get<double>(), j["scene"].get<std::string>().c_str(), what.c_str());
+  else
+    std::printf("%s: %d frames (%.1f s, %d segments, route %.2f m) in %s, %s\n", "synthesize", j["frames"].get<int>(),
+                j["seconds"].get<double>(), j["segments"].get<int>(), j["route_length_m"].get<double>(), j["scene"].get<std::string>().c_str(),
+                what.c_str());
   std::printf("  non-collision %.4f  contact %.3f  penetration mean %.4f max %.4f  foot skate %.3f m/s  goal error %.3f m",
               j["non_collision"].get<double>(), j["contact"].get<double>(), j["penetration_mean"].get<double>(),
               j["penetration_max"].get<double>(), j["foot_skate_mps"].get<double>(), j["goal_err_m"].get<double>());
   if (j.contains("sit_success")) std::printf("  sit %s", j["sit_success"].get<bool>() ? "yes" : "no");
-  std::printf("\n  time: scene %.2f s, synthesis %.2f s (sub-goals %.2f, segments %.2f, optimize %.2f)\n",
+  std::printf("\n  time: scene %.2f s, synthesis %.2f s (sub-goals %.2f, walking %.2f, segments %.2f, optimize %.2f, foot lock %.2f)\n",
               j["timings_s"]["scene_prep"].get<double>(), j["timings_s"]["synthesize"].get<double>(), j["timings_s"]["subgoals"].get<double>(),
-              j["timings_s"]["segments"].get<double>(), j["timings_s"]["optimize"].get<double>());
+              j["timings_s"]["walking"].get<double>(), j["timings_s"]["segments"].get<double>(), j["timings_s"]["optimize"].get<double>(),
+              j["timings_s"]["foot_lock"].get<double>());
+  if (j.contains("steps"))
+    for (size_t i = 0; i < j["steps"].size(); ++i) {
+      const auto& st = j["steps"][i];
+      std::printf("  step %zu %s: frames %d-%d, %s\n", i + 1, st["kind"].get<std::string>().c_str(), st["frames"][0].get<int>(),
+                  st["frames"][1].get<int>(), st.value("success", false) ? "ok" : "failed");
+    }
   if (j.contains("snapped"))
     for (const auto& q : j["snapped"])
       std::printf("  %s moved %.2f m onto the walkable area, to (%.3f, %.3f)\n", q["point"].get<std::string>().c_str(),
