@@ -19,10 +19,13 @@ std::vector<BodyVec> placeOnSeat(const MotionDatabase& db, TransitionKind kind, 
 /// within 4 cm of the lower one (kContactLeftFoot / kContactRightFoot bits).
 std::uint32_t stanceFeet(const BodyWorkspace& ws);
 
-/// The first of frames [0, end) whose body (every 4th vertex) is more than 1 cm inside the scene;
-/// −1 when none.
-int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const BodyModel& body, const SceneSDF& sdf,
-                          BodyWorkspace& ws);
+/// A request point a little off the walkable area (a click beside a table leg) moved onto it: the
+/// nearest walkable point when it is within `snap` m (the move recorded in res.snapped under
+/// `name`), else p unchanged (the planner then refuses it, naming the nearest walkable point).
+FloorXZ snapToWalkable(const WalkableMap& walk, const FloorXZ& p, float snap, const std::string& name, SynthesisResult& res);
+
+/// Whether the posed body (every 4th vertex) is more than 1 cm inside the scene anywhere.
+bool penetrates(const BodyParams& frame, const BodyModel& body, const SceneSDF& sdf, BodyWorkspace& ws);
 
 /// Runs the MotionOptimizer on frames [a, b] of mf (anchors inside the range held, contact parts
 /// per frame) with the request's settings; returns its result for the range.

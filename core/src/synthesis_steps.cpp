@@ -126,14 +126,7 @@ SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedSce
 
   std::vector<BodyVec> motion;
   std::vector<std::pair<int, int>> sitRanges;  // sit-down start .. stand-up end (or the last frame)
-  FloorXZ pos = rq.start;
-  if (rq.snap > 0 && !ps.walk.walkableAt(pos.x(), pos.y())) {
-    float qx = 0, qz = 0;
-    if (ps.walk.nearestWalkable(pos.x(), pos.y(), qx, qz) && (FloorXZ(qx, qz) - pos).norm() <= rq.snap) {
-      res.snapped.push_back({"start", pos, FloorXZ(qx, qz), (FloorXZ(qx, qz) - pos).norm()});
-      pos = FloorXZ(qx, qz);
-    }
-  }
+  FloorXZ pos = detail::snapToWalkable(ps.walk, rq.start, rq.snap, "start", res);
   std::optional<float> heading;
   if (rq.startHeadingDeg) heading = *rq.startHeadingDeg * kRadPerDeg;
   res.walking = SynthesisResult::Walking{};
@@ -186,14 +179,7 @@ SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedSce
     sr.first = motion.empty() ? 0 : int(motion.size()) - 1;
     sr.target = st.at;
     if (st.kind == EndAction::Walk) {
-      FloorXZ to = st.at;
-      if (rq.snap > 0 && !ps.walk.walkableAt(to.x(), to.y())) {
-        float qx = 0, qz = 0;
-        if (ps.walk.nearestWalkable(to.x(), to.y(), qx, qz) && (FloorXZ(qx, qz) - to).norm() <= rq.snap) {
-          res.snapped.push_back({name, to, FloorXZ(qx, qz), (FloorXZ(qx, qz) - to).norm()});
-          to = FloorXZ(qx, qz);
-        }
-      }
+      const FloorXZ to = detail::snapToWalkable(ps.walk, st.at, rq.snap, name, res);
       sr.target = to;
       walk(to, name, std::nullopt, std::nullopt);
     } else {
@@ -276,8 +262,7 @@ SynthesisResult synthesizeSteps(const SynthesisModels& models, const PreparedSce
     for (int f = 0; f < int(mf.size()); ++f) {
       const bool inSit = std::any_of(sitRanges.begin(), sitRanges.end(), [&](const auto& r) { return f >= r.first && f <= r.second; });
       if (inSit) continue;
-      const std::vector<BodyParams> one(init.begin() + f, init.begin() + f + 1);
-      if (detail::firstPenetratingFrame(one, 1, body, ps.sdf, ws) == 0) {
+      if (detail::penetrates(init[size_t(f)], body, ps.sdf, ws)) {
         ranges.push_back({std::max(0, f - 15), std::min(int(mf.size()) - 1, f + 45)});
         f += 45;
       }

@@ -217,17 +217,7 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
     if (!seat) throw Error("request: action sit, but no seat within 1.5 m of end " + xz(rq.end));
     sit = sitTarget(*seat, ps.walk);
   }
-  // points a little off the walkable area (a click beside a table leg) move onto it
-  auto snapped = [&](const FloorXZ& p, const std::string& name) {
-    if (rq.snap <= 0 || ps.walk.walkableAt(p.x(), p.y())) return p;
-    float qx = 0, qz = 0;
-    if (!ps.walk.nearestWalkable(p.x(), p.y(), qx, qz)) return p;
-    const FloorXZ q(qx, qz);
-    const float d = (q - p).norm();
-    if (d > rq.snap) return p;  // the planner refuses it, naming the nearest walkable point
-    res.snapped.push_back({name, p, q, d});
-    return q;
-  };
+  auto snapped = [&](const FloorXZ& p, const std::string& name) { return detail::snapToWalkable(ps.walk, p, rq.snap, name, res); };
   std::vector<FloorXZ> stops = {snapped(rq.start, "start")};
   for (size_t i = 0; i < rq.via.size(); ++i) stops.push_back(snapped(rq.via[i], "via " + std::to_string(i + 1)));
   stops.push_back(sit ? sit->approach : snapped(rq.end, "end"));
@@ -583,12 +573,10 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   // 4 cm of the lowest) — pulling a swing foot to the floor drags it along and is what foot
   // skating measures; the seated end of a sit adds gluteus and thighs.
   res.contactParts.assign(mf.size(), kContactFeet);
-  {
-    const std::vector<BodyParams> init = decodeMotionFrames(prior, mf, rq.beta);
-    for (size_t f = 0; f < init.size(); ++f) {
-      bodyForward(body, init[f], ws, ForwardOptions{false});
-      res.contactParts[f] = detail::stanceFeet(ws);
-    }
+  const std::vector<BodyParams> init = decodeMotionFrames(prior, mf, rq.beta);
+  for (size_t f = 0; f < init.size(); ++f) {
+    bodyForward(body, init[f], ws, ForwardOptions{false});
+    res.contactParts[f] = detail::stanceFeet(ws);
   }
   if (sit) {
     const int lastStart = res.subgoalFrames[res.subgoalFrames.size() - 2];
@@ -606,10 +594,13 @@ SynthesisResult synthesizeWith(const SynthesisModels& models, const PreparedScen
   // frame puts the body into furniture (an arm swinging into a table, a turn beside a sofa), from
   // half a second before the first such frame.
   int free0 = 0;
-  if (res.walking) {
+  if (rq.optimize && res.walking) {
     free0 = res.walking->frames - 1;
-    const int pen = detail::firstPenetratingFrame(decodeMotionFrames(prior, mf, rq.beta), free0, body, ps.sdf, ws);
-    if (pen >= 0) free0 = std::max(0, pen - 15);
+    for (int f = 0; f < res.walking->frames - 1; ++f)
+      if (detail::penetrates(init[size_t(f)], body, ps.sdf, ws)) {
+        free0 = std::max(0, f - 15);
+        break;
+      }
   }
   if (rq.optimize && int(mf.size()) - free0 > 2) {
     report("optimize", 0.25);
@@ -662,14 +653,22 @@ std::uint32_t stanceFeet(const BodyWorkspace& ws) {
   return bits;
 }
 
-int firstPenetratingFrame(const std::vector<BodyParams>& frames, int end, const BodyModel& body, const SceneSDF& sdf,
-                          BodyWorkspace& ws) {
-  for (int f = 0; f < std::min(end, int(frames.size())); ++f) {
-    bodyForward(body, frames[size_t(f)], ws, ForwardOptions{true});
-    for (int q = 0; q < body.numVertices(); q += 4)
-      if (sdf.distance(ws.vertices.row(q).transpose()) < -0.01f) return f;
-  }
-  return -1;
+FloorXZ snapToWalkable(const WalkableMap& walk, const FloorXZ& p, float snap, const std::string& name, SynthesisResult& res) {
+  if (snap <= 0 || walk.walkableAt(p.x(), p.y())) return p;
+  float qx = 0, qz = 0;
+  if (!walk.nearestWalkable(p.x(), p.y(), qx, qz)) return p;
+  const FloorXZ q(qx, qz);
+  const float d = (q - p).norm();
+  if (d > snap) return p;
+  res.snapped.push_back({name, p, q, d});
+  return q;
+}
+
+bool penetrates(const BodyParams& frame, const BodyModel& body, const SceneSDF& sdf, BodyWorkspace& ws) {
+  bodyForward(body, frame, ws, ForwardOptions{true});
+  for (int q = 0; q < body.numVertices(); q += 4)
+    if (sdf.distance(ws.vertices.row(q).transpose()) < -0.01f) return true;
+  return false;
 }
 
 void finishMotion(const std::vector<MotionFrame>& mf, const BodyModel& body, const PosePrior& prior, const SynthesisRequest& rq,
